@@ -1,0 +1,46 @@
+//! Criterion bench of the contact kernel (the linear law on fixed inputs) and of one engine step
+#![allow(missing_docs)]
+//! of the peer bed.
+use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, DampingSpec, History};
+
+fn kernel(c: &mut Criterion) {
+    let law =
+        ContactLawSpec::default().with_damping(DampingSpec::MassVelocity { gamma_n: 200.0, gamma_t: 100.0 }).build();
+    let inputs: Vec<ContactInput> = (0..4096)
+        .map(|k| {
+            let s = (k as f64 * 0.618).fract();
+            ContactInput {
+                overlap: 1e-6 * (s - 0.2),
+                vn: 0.01 * (s - 0.5),
+                vt: 0.02 * (0.5 - s),
+                w_rel: 0.0,
+                m_eff: 0.038,
+                r_eff: 0.0015,
+            }
+        })
+        .collect();
+    let mut hist = vec![History::default(); inputs.len()];
+    let mut g = c.benchmark_group("contact_kernel");
+    g.throughput(Throughput::Elements(inputs.len() as u64));
+    g.bench_function("linear_4096", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for (ci, h) in inputs.iter().zip(hist.iter_mut()) {
+                let o = law.force(black_box(ci), h, 5e-6);
+                acc += o.fnorm + o.ft;
+            }
+            black_box(acc)
+        })
+    });
+    g.finish();
+
+    let mut world = rodbox::bench::bed_world(100, 20).expect("bed");
+    let mut g = c.benchmark_group("engine_step");
+    g.throughput(Throughput::Elements(world.len() as u64));
+    g.bench_function("bed_2090_step", |b| b.iter(|| world.step().expect("step")));
+    g.finish();
+}
+
+criterion_group!(benches, kernel);
+criterion_main!(benches);

@@ -1,0 +1,14 @@
+//! # rodbox
+//!
+//! The facade crate: re-exports the engine crates and holds the pieces the `rodbox` binary, the
+//! integration tests and the benches share (the peer benchmark case). Physics lives in the
+//! `rodbox-*` crates; this crate wires them together.
+#![warn(missing_docs)]
+
+pub mod bench;
+
+pub use rodbox_contact as contact;
+pub use rodbox_core as core;
+pub use rodbox_packing as packing;
+pub use rodbox_sim as sim;
+pub use rodbox_walls as walls;
