@@ -1,0 +1,62 @@
+//! # rodbox-scenarios
+//!
+//! Drivers of the paper's two numerical experiments, end to end, with theory beside every
+//! simulated number:
+//!
+//! * [`direct_shear`]: the split-box direct shear test of the rod assembly (paper §2), giving
+//!   shear stress and platen displacement against shear displacement, peaks, residuals and the
+//!   Mohr-Coulomb envelope;
+//! * [`wall`]: the retaining-wall test (paper §3-4): settle a backfill, report K0, then move the
+//!   wall away from (active) or into (passive) the soil and record K_h against dH/H, with Coulomb
+//!   and Rankine coefficients.
+//!
+//! Drivers know nothing of files: they take a spec, report progress through [`Control`], honour
+//! its cancel flag (a cancelled run returns its partial result marked `partial`), and return
+//! curves and headline numbers. Every result carries its inertial number and a quasi-static flag.
+#![warn(missing_docs)]
+
+pub mod common;
+pub mod direct_shear;
+pub mod wall;
+
+pub use common::{Control, Curve, QuasiStatic, ScenarioError};
+
+use serde::{Deserialize, Serialize};
+
+/// Any scenario, as read from a scenario file (`"scenario": "direct_shear" | "retaining_wall"`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "scenario", rename_all = "snake_case")]
+pub enum ScenarioSpec {
+    /// The direct shear test.
+    DirectShear(direct_shear::DirectShearSpec),
+    /// The retaining-wall test.
+    RetainingWall(wall::WallTestSpec),
+}
+
+/// Any scenario's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "scenario", rename_all = "snake_case")]
+pub enum ScenarioResult {
+    /// Direct shear result.
+    DirectShear(direct_shear::DirectShearResult),
+    /// Retaining-wall result.
+    RetainingWall(wall::WallTestResult),
+}
+
+impl ScenarioSpec {
+    /// Checks the whole spec, naming the field on error.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        match self {
+            ScenarioSpec::DirectShear(s) => s.validate(),
+            ScenarioSpec::RetainingWall(s) => s.validate(),
+        }
+    }
+
+    /// Runs it.
+    pub fn run(&self, ctl: &Control) -> Result<ScenarioResult, ScenarioError> {
+        Ok(match self {
+            ScenarioSpec::DirectShear(s) => ScenarioResult::DirectShear(direct_shear::run(s, ctl)?),
+            ScenarioSpec::RetainingWall(s) => ScenarioResult::RetainingWall(wall::run(s, ctl)?),
+        })
+    }
+}
