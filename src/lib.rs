@@ -6,9 +6,13 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod output;
+pub mod shear_report;
+pub mod study_run;
 
 pub use rodbox_contact as contact;
 pub use rodbox_core as core;
 pub use rodbox_packing as packing;
+pub use rodbox_scenarios as scenarios;
 pub use rodbox_sim as sim;
 pub use rodbox_walls as walls;

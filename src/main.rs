@@ -1,6 +1,10 @@
 //! The `rodbox` command line: runs scenarios, studies and benchmarks.
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use rodbox_scenarios::{Control, ScenarioResult, ScenarioSpec};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(name = "rodbox", version, about = "A fast, trustworthy 2D DEM lab for rod (Schneebeli) analog soils")]
@@ -11,6 +15,40 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Runs one scenario file (direct shear or retaining wall) and writes its results into --out.
+    Run {
+        /// Scenario JSON file (see studies/).
+        scenario: PathBuf,
+        /// Output folder (default: results/<file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also rerun at half speed and report the change of K_a, K_p, φ (quasi-static check).
+        #[arg(long)]
+        certify: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Parameter studies: `study friction|stiffness|diameter|packing|all|FILE`, or
+    /// `study plan NAME`, `study run-one SPEC --out DIR`, `study aggregate DIR`.
+    Study {
+        /// A study name or file, or one of `plan`, `run-one`, `aggregate`.
+        target: String,
+        /// The argument of `plan` / `run-one` / `aggregate`.
+        arg: Option<String>,
+        /// Output folder (default results/<study>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Small sizes for a smoke run (under a minute).
+        #[arg(long)]
+        quick: bool,
+        /// No progress bar or per-run lines.
+        #[arg(long)]
+        quiet: bool,
+        /// rayon threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -49,9 +87,184 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     b.build().context("building the thread pool")
 }
 
+/// Reads a scenario file, resolving `packing.csv` paths relative to the file.
+fn read_scenario(path: &Path) -> Result<ScenarioSpec> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading scenario {}", path.display()))?;
+    let mut v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))?;
+    // A wall test may name a CSV of imaged rods: {"packing": {"type": "csv", "path": "rods.csv"}}.
+    if let Some(p) = v.get_mut("packing") {
+        if p.get("type").and_then(|t| t.as_str()) == Some("csv") {
+            let rel = p.get("path").and_then(|x| x.as_str()).context("packing.path is missing for packing type csv")?;
+            let full = path.parent().unwrap_or(Path::new(".")).join(rel);
+            let csv =
+                std::fs::read_to_string(&full).with_context(|| format!("reading packing.path {}", full.display()))?;
+            let disks = rodbox_packing::parse_csv(&csv).with_context(|| format!("in {}", full.display()))?;
+            *p = serde_json::json!({"type": "disks", "disks": disks});
+        }
+    }
+    let spec: ScenarioSpec = serde_json::from_value(v).with_context(|| format!("in scenario {}", path.display()))?;
+    spec.validate().with_context(|| format!("in scenario {}", path.display()))?;
+    Ok(spec)
+}
+
+/// A progress bar driven by a scenario's progress callback.
+fn progress_control(quiet: bool, label: &str) -> (Control, Option<ProgressBar>) {
+    let mut ctl = Control::default();
+    let cancel = ctl.cancel.clone();
+    let _ = ctrlc::set_handler(move || {
+        if cancel.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupted: finishing with a partial result (Ctrl-C again to abort)");
+    });
+    if quiet {
+        return (ctl, None);
+    }
+    let pb = ProgressBar::new(1000);
+    pb.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:40}] {percent:>3}% {msg} (eta {eta})")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(label.to_string());
+    let pb2 = pb.clone();
+    ctl.progress = Some(Arc::new(move |f, phase| {
+        pb2.set_position((f * 1000.0) as u64);
+        pb2.set_message(phase.to_string());
+    }));
+    (ctl, Some(pb))
+}
+
+fn headline(res: &ScenarioResult) -> String {
+    match res {
+        ScenarioResult::RetainingWall(r) => format!(
+            "K0 = {:.3}, K_a = {}, K_p peak = {}, K_p residual = {} (Coulomb K_a = {}, K_p = {})",
+            r.k0,
+            r.ka.map_or("-".into(), |v| format!("{v:.3}")),
+            r.kp_peak.map_or("-".into(), |v| format!("{v:.3}")),
+            r.kp_residual.map_or("-".into(), |v| format!("{v:.3}")),
+            r.coulomb_ka.map_or("-".into(), |v| format!("{v:.3}")),
+            r.coulomb_kp.map_or("-".into(), |v| format!("{v:.3}")),
+        ),
+        ScenarioResult::DirectShear(r) => {
+            let v = serde_json::to_value(r).unwrap_or_default();
+            format!("Mohr-Coulomb: {}", v.get("mohr_coulomb").map(|m| m.to_string()).unwrap_or_default())
+        }
+    }
+}
+
+fn study_cmd(target: &str, arg: Option<&str>, out: Option<PathBuf>, quick: bool, quiet: bool) -> Result<()> {
+    use rodbox::study_run;
+    let load = |name: &str| -> Result<rodbox_study::StudySpec> {
+        let s = study_run::load(name)?;
+        Ok(if quick { s.quick() } else { s })
+    };
+    match target {
+        "plan" => {
+            let name = arg.context("usage: rodbox study plan NAME")?;
+            for r in rodbox_study::plan(&load(name)?)? {
+                println!("{}", serde_json::to_string(&r)?);
+            }
+        }
+        "run-one" => {
+            let spec =
+                arg.context("usage: rodbox study run-one SPEC.json --out DIR (SPEC: one line of `study plan`)")?;
+            let text = if spec == "-" {
+                std::io::read_to_string(std::io::stdin())?
+            } else {
+                std::fs::read_to_string(spec).with_context(|| format!("reading {spec}"))?
+            };
+            let run: rodbox_study::RunSpec =
+                serde_json::from_str(text.trim()).context("run spec is not a line of `rodbox study plan`")?;
+            let dir = out.context("--out DIR is required for run-one")?;
+            let (ctl, pb) = progress_control(quiet, &run.key);
+            let r = study_run::run_one(&dir, &run, &ctl)?;
+            if let Some(pb) = pb {
+                pb.finish_and_clear();
+            }
+            println!(
+                "{}: K0 {:.3}, K_a {:?}, K_p peak {:?}{}",
+                run.key,
+                r.k0,
+                r.ka,
+                r.kp_peak,
+                if r.partial { " (partial, not saved)" } else { "" }
+            );
+        }
+        "aggregate" => {
+            let dir = PathBuf::from(arg.context("usage: rodbox study aggregate DIR")?);
+            let text = std::fs::read_to_string(dir.join("study.spec.json"))
+                .with_context(|| format!("{} has no study.spec.json", dir.display()))?;
+            let study: rodbox_study::StudySpec = serde_json::from_str(&text)?;
+            let runs = rodbox_study::plan(&study)?;
+            let o = study_run::write_aggregate(&study, &runs, &dir)?;
+            println!("aggregated {} of {} runs into {}", o.finished, o.planned, dir.join("study.json").display());
+        }
+        name => {
+            let names: Vec<&str> =
+                if name == "all" { vec!["friction", "stiffness", "diameter", "packing"] } else { vec![name] };
+            let (ctl, _) = progress_control(true, "");
+            for n in names {
+                let s = load(n)?;
+                let out = out
+                    .clone()
+                    .map(|o| if name == "all" { o.join(&s.name) } else { o })
+                    .unwrap_or_else(|| PathBuf::from("results").join(&s.name));
+                let o = study_run::run_study(&s, &study_run::Options { out: out.clone(), quiet }, &ctl)?;
+                if !quiet {
+                    println!("wrote {} and {}", out.join("study.json").display(), out.join("study.md").display());
+                    for c in &o.conclusions {
+                        println!("  {} -> {} ({})", c.claim, c.reproduced, c.evidence);
+                    }
+                }
+                if ctl.cancelled() {
+                    anyhow::bail!("interrupted: finished runs are kept; run the same command again to resume");
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
+        Cmd::Run { scenario, out, certify, quiet } => {
+            let spec = read_scenario(&scenario)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("results").join(scenario.file_stem().unwrap_or_default()));
+            let (ctl, pb) = progress_control(quiet, "run");
+            let res = spec.run(&ctl)?;
+            if let Some(pb) = &pb {
+                pb.finish_and_clear();
+            }
+            rodbox::output::write_scenario(&out, &res)?;
+            println!("{}", headline(&res));
+            if certify {
+                if let (ScenarioSpec::RetainingWall(s), ScenarioResult::RetainingWall(r)) = (&spec, &res) {
+                    let (ctl, pb) = progress_control(quiet, "half speed");
+                    let c = rodbox_scenarios::wall::certify(s, r, &ctl)?;
+                    if let Some(pb) = &pb {
+                        pb.finish_and_clear();
+                    }
+                    rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
+                    println!(
+                        "certify (half speed): change K_a {}, K_p peak {}, K_p residual {} -> {}",
+                        c.ka_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
+                        c.kp_peak_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
+                        c.kp_residual_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
+                        if c.passed { "passed (< 3 %)" } else { "FAILED (>= 3 %)" }
+                    );
+                } else {
+                    eprintln!("--certify for direct shear: see the direct shear report's speed check");
+                }
+            }
+            println!("wrote {}", out.display());
+        }
+        Cmd::Study { target, arg, out, quick, quiet, threads } => {
+            let pool = pool(threads)?;
+            pool.install(|| study_cmd(&target, arg.as_deref(), out, quick, quiet))?;
+        }
         Cmd::Bench { which: BenchCmd::Bed { nx, ny, steps, threads, json } } => {
             anyhow::ensure!(nx >= 2 && ny >= 1, "--nx must be >= 2 and --ny >= 1 (got {nx}, {ny})");
             let r = pool(threads)?.install(|| rodbox::bench::run_bed(nx, ny, steps))?;

@@ -24,13 +24,16 @@ pub enum ScenarioError {
     Theory(String),
 }
 
+/// A progress callback: (fraction done 0..1, phase name).
+pub type ProgressFn = Arc<dyn Fn(Real, &str) + Send + Sync>;
+
 /// Progress reporting and cancellation, shared with the caller (CLI, study runner).
 #[derive(Clone, Default)]
 pub struct Control {
     /// Set to true to stop the run early; the driver then returns its partial result.
     pub cancel: Arc<AtomicBool>,
     /// Called with (fraction done 0..1, phase name).
-    pub progress: Option<Arc<dyn Fn(Real, &str) + Send + Sync>>,
+    pub progress: Option<ProgressFn>,
 }
 
 impl std::fmt::Debug for Control {
@@ -108,7 +111,7 @@ impl QuasiStatic {
     /// Computes I and the flag.
     pub fn new(shear_rate: Real, d: Real, pressure: Real, density: Real) -> Self {
         let i = rodbox_theory::inertial_number(shear_rate, d, pressure.max(1e-12), density);
-        Self { inertial_number: i, limit: Self::LIMIT, flagged: !(i <= Self::LIMIT) }
+        Self { inertial_number: i, limit: Self::LIMIT, flagged: i.is_nan() || i > Self::LIMIT }
     }
 }
 

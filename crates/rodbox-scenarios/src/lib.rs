@@ -34,6 +34,7 @@ pub enum ScenarioSpec {
 }
 
 /// Any scenario's result.
+#[allow(clippy::large_enum_variant)] // one result per run; boxing buys nothing
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "scenario", rename_all = "snake_case")]
 pub enum ScenarioResult {

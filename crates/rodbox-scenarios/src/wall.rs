@@ -1,25 +1,705 @@
-//! The retaining-wall test (paper §3-4). (Being written.)
+//! The retaining-wall (lateral earth pressure) test, paper §3-4.
+//!
+//! A backfill of `layers × columns` rods of diameter `d` rests on a fixed floor between a fixed
+//! left wall and the retaining wall on the right. It is settled under gravity (K0 is read there),
+//! then the retaining wall translates at constant speed away from the soil (**active**) or into it
+//! (**passive**). Both branches start from the same settled state (a copy of the world).
+//!
+//! `K_h = 2F/(γ·H²·t)`: F the horizontal wall force (N), γ the measured bulk unit weight
+//! (total weight / (W·H·t), N/m³), H the backfill height, t the rod length. The wall is also cut
+//! into height bins for the pressure profile, and the height of the resultant is reported.
+//! Coulomb (Rankine when δ = 0) coefficients are computed for the direct-shear φ (45.9° in the
+//! paper) or any φ the user gives, with δ = atan(μ_wall).
 
-use crate::common::{Control, ScenarioError};
+use crate::common::{mean, Control, Curve, QuasiStatic, ScenarioError};
+use rodbox_core::{check_positive, check_range, Disk, InputError, Real, Vec2};
+use rodbox_packing::{HexRows, RandomSpec};
+use rodbox_sim::{Rect, SimSpec, Simulation};
+use rodbox_walls::{Control as WallControl, WallContact, WallSpec};
 use serde::{Deserialize, Serialize};
 
-/// Wall test description.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct WallTestSpec {}
+/// The initial arrangement of the backfill.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum BackfillPacking {
+    /// Square lattice (porosity 1 - π/4 = 21.5 %, the ordered packing nearest the paper's 20.7 %).
+    Square,
+    /// Hexagonal lattice (porosity 9.3 %; rows of `columns` and `columns - 1` rods).
+    Hexagonal,
+    /// Random packing at a target porosity by radius expansion, then settled under gravity.
+    Random {
+        /// Target porosity of the packing box (default 0.207).
+        #[serde(default = "default_porosity")]
+        porosity: Real,
+        /// Seed.
+        #[serde(default)]
+        seed: u64,
+        /// Size dispersion ±fraction of d (default 0).
+        #[serde(default)]
+        dispersion: Real,
+    },
+    /// Disks given explicitly (e.g. read by the CLI from a CSV of imaged rods), SI units.
+    Disks {
+        /// The disks.
+        disks: Vec<Disk>,
+    },
+}
 
-/// Wall test result.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-pub struct WallTestResult {}
+fn default_porosity() -> Real {
+    0.207
+}
+
+/// Which branches to run after settling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WallMode {
+    /// Only settle and report K0.
+    AtRest,
+    /// Active branch.
+    Active,
+    /// Passive branch.
+    Passive,
+    /// Both branches from the same settled state.
+    #[default]
+    Both,
+}
+
+/// Theory inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TheorySpec {
+    /// Macroscopic friction angle for Coulomb (deg); the paper's direct-shear fit: 45.9.
+    #[serde(default = "default_phi")]
+    pub phi_deg: Real,
+}
+
+fn default_phi() -> Real {
+    45.9
+}
+
+impl Default for TheorySpec {
+    fn default() -> Self {
+        Self { phi_deg: default_phi() }
+    }
+}
+
+/// The retaining-wall test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallTestSpec {
+    /// Model (material, damping, gravity); default Table 1 with gravity and local damping 0.7.
+    #[serde(default)]
+    pub model: SimSpec,
+    /// Rod diameter (m), default 0.006.
+    #[serde(default = "default_d")]
+    pub diameter: Real,
+    /// Rods per layer, default 100.
+    #[serde(default = "default_columns")]
+    pub columns: usize,
+    /// Layers, default 20.
+    #[serde(default = "default_layers")]
+    pub layers: usize,
+    /// Initial packing.
+    #[serde(default = "default_packing")]
+    pub packing: BackfillPacking,
+    /// Branches to run.
+    #[serde(default)]
+    pub mode: WallMode,
+    /// Active wall speed (m/s), away from the soil.
+    #[serde(default = "default_active_speed")]
+    pub active_speed_m_per_s: Real,
+    /// Passive wall speed (m/s), into the soil.
+    #[serde(default = "default_passive_speed")]
+    pub passive_speed_m_per_s: Real,
+    /// Active branch ends at this dH/H.
+    #[serde(default = "default_active_ratio")]
+    pub active_max_ratio: Real,
+    /// Passive branch ends at this dH/H.
+    #[serde(default = "default_passive_ratio")]
+    pub passive_max_ratio: Real,
+    /// Friction coefficient of the retaining wall (δ = atan μ); default 0 (smooth).
+    #[serde(default)]
+    pub wall_friction: Real,
+    /// Height bins of the pressure profile.
+    #[serde(default = "default_bins")]
+    pub profile_bins: usize,
+    /// Settling ends when the unbalanced-force ratio drops below this.
+    #[serde(default = "default_settle_ratio")]
+    pub settle_unbalanced_ratio: Real,
+    /// Settling time limit (s of simulated time).
+    #[serde(default = "default_settle_time")]
+    pub settle_max_time_s: Real,
+    /// Number of K_h samples per branch.
+    #[serde(default = "default_samples")]
+    pub samples: usize,
+    /// Theory inputs.
+    #[serde(default)]
+    pub theory: TheorySpec,
+}
+
+fn default_d() -> Real {
+    0.006
+}
+fn default_columns() -> usize {
+    100
+}
+fn default_layers() -> usize {
+    20
+}
+fn default_packing() -> BackfillPacking {
+    BackfillPacking::Random { porosity: 0.207, seed: 0, dispersion: 0.0 }
+}
+fn default_active_speed() -> Real {
+    0.001
+}
+fn default_passive_speed() -> Real {
+    0.005
+}
+fn default_active_ratio() -> Real {
+    0.01
+}
+fn default_passive_ratio() -> Real {
+    0.10
+}
+fn default_bins() -> usize {
+    10
+}
+fn default_settle_ratio() -> Real {
+    2e-3
+}
+fn default_settle_time() -> Real {
+    1.0
+}
+fn default_samples() -> usize {
+    200
+}
+
+impl Default for WallTestSpec {
+    fn default() -> Self {
+        serde_json::from_str("{}").expect("defaults")
+    }
+}
 
 impl WallTestSpec {
-    /// Checks the spec.
+    /// Checks every field, naming it on error.
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.model.validate()?;
+        check_positive("diameter", self.diameter, "m")?;
+        if self.columns < 2 || self.columns > 100_000 {
+            return Err(InputError::OutOfRange {
+                field: "columns".into(),
+                value: self.columns as Real,
+                allowed: "[2, 100000]".into(),
+            }
+            .into());
+        }
+        if self.layers < 2 || self.layers > 100_000 {
+            return Err(InputError::OutOfRange {
+                field: "layers".into(),
+                value: self.layers as Real,
+                allowed: "[2, 100000]".into(),
+            }
+            .into());
+        }
+        check_positive("active_speed_m_per_s", self.active_speed_m_per_s, "m/s")?;
+        check_positive("passive_speed_m_per_s", self.passive_speed_m_per_s, "m/s")?;
+        check_range("active_max_ratio", self.active_max_ratio, 1e-5, 0.5, "")?;
+        check_range("passive_max_ratio", self.passive_max_ratio, 1e-5, 0.5, "")?;
+        check_range("wall_friction", self.wall_friction, 0.0, 10.0, "")?;
+        check_range("profile_bins", self.profile_bins as Real, 1.0, 1000.0, "")?;
+        check_range("samples", self.samples as Real, 10.0, 100_000.0, "")?;
+        check_range("settle_unbalanced_ratio", self.settle_unbalanced_ratio, 1e-8, 1.0, "")?;
+        check_positive("settle_max_time_s", self.settle_max_time_s, "s")?;
+        check_range("theory.phi_deg", self.theory.phi_deg, 1.0, 89.0, "deg")?;
+        if self.model.gravity.y >= 0.0 {
+            return Err(InputError::Invalid {
+                field: "model.gravity".into(),
+                message: "the wall test needs gravity pointing down (negative y)".into(),
+            }
+            .into());
+        }
+        if let BackfillPacking::Random { porosity, dispersion, .. } = self.packing {
+            check_range("packing.porosity", porosity, 0.12, 0.6, "")?;
+            check_range("packing.dispersion", dispersion, 0.0, 0.5, "")?;
+        }
+        if let BackfillPacking::Disks { disks } = &self.packing {
+            if disks.is_empty() {
+                return Err(InputError::Invalid { field: "packing.disks".into(), message: "no disks".into() }.into());
+            }
+        }
         Ok(())
     }
 }
 
-/// Runs the test.
-pub fn run(_spec: &WallTestSpec, _ctl: &Control) -> Result<WallTestResult, ScenarioError> {
-    Ok(WallTestResult {})
+/// One loading branch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Branch {
+    /// `active` or `passive`.
+    pub direction: String,
+    /// Wall speed (m/s).
+    pub speed_m_per_s: Real,
+    /// Columns `displacement_ratio` (dH/H, +: away from soil), `k_h`, `wall_force_n`,
+    /// `resultant_height_ratio` (height of the resultant / H at the sample instant; 0 when no
+    /// rod touches the wall then).
+    pub curve: Curve,
+    /// Limit value: active = mean K_h over the last quarter of the displacement; passive = the
+    /// same (the residual).
+    pub k_large_displacement: Real,
+    /// Extreme of the smoothed curve: min for active, max for passive.
+    pub k_extreme: Real,
+    /// dH/H at which the smoothed extreme occurs.
+    pub ratio_at_extreme: Real,
+    /// Largest single sample (passive: the raw peak, saw-tooth included).
+    pub k_raw_extreme: Real,
+    /// Pressure profile at the end: columns `depth_m`, `sigma_h_kpa`.
+    pub profile: Curve,
+    /// Inertial number of the branch.
+    pub quasi_static: QuasiStatic,
+    /// Steps run.
+    pub steps: u64,
+    /// Wall-clock seconds.
+    pub wall_s: Real,
+}
+
+/// Result of the wall test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WallTestResult {
+    /// The spec with defaults filled in.
+    pub spec: WallTestSpec,
+    /// Particles.
+    pub particles: usize,
+    /// Backfill height H (m) after settling.
+    pub height_m: Real,
+    /// Box width W (m).
+    pub width_m: Real,
+    /// Bulk unit weight γ (N/m³).
+    pub unit_weight_n_per_m3: Real,
+    /// Porosity of the packing before settling and how it is defined.
+    pub packing_porosity: Real,
+    /// Definition of `packing_porosity`.
+    pub packing_porosity_definition: String,
+    /// Porosity of the settled backfill in an interior window (2 d from the walls and the top).
+    pub settled_porosity: Real,
+    /// At-rest coefficient after settling.
+    pub k0: Real,
+    /// At-rest pressure profile (`depth_m`, `sigma_h_kpa`).
+    pub k0_profile: Curve,
+    /// Unbalanced-force ratio at the end of settling.
+    pub settle_unbalanced_ratio: Real,
+    /// Settling simulated time (s).
+    pub settle_time_s: Real,
+    /// Active limit K_a (large displacement), if run.
+    pub ka: Option<Real>,
+    /// Passive peak (smoothed), if run.
+    pub kp_peak: Option<Real>,
+    /// Passive value at large displacement, if run.
+    pub kp_residual: Option<Real>,
+    /// Wall friction angle δ (deg).
+    pub delta_deg: Real,
+    /// Coulomb K_a for theory.phi_deg and δ.
+    pub coulomb_ka: Option<Real>,
+    /// Coulomb K_p for theory.phi_deg and δ (None where the planar-wedge formula breaks down).
+    pub coulomb_kp: Option<Real>,
+    /// Rankine K_a.
+    pub rankine_ka: Real,
+    /// Rankine K_p.
+    pub rankine_kp: Real,
+    /// Jaky K0 = 1 - sin φ.
+    pub jaky_k0: Real,
+    /// The branches run.
+    pub branches: Vec<Branch>,
+    /// True when the run was cancelled before the end.
+    pub partial: bool,
+    /// Time step (s).
+    pub dt_s: Real,
+    /// Wall-clock seconds of the whole run.
+    pub wall_s: Real,
+    /// Notes on anything a reader must know (flags, fallbacks).
+    pub notes: Vec<String>,
+}
+
+const RIGHT: &str = "retaining_wall";
+
+fn build_disks(spec: &WallTestSpec) -> Result<(Vec<Disk>, Real, String), ScenarioError> {
+    let d = spec.diameter;
+    Ok(match &spec.packing {
+        BackfillPacking::Square => {
+            let p = rodbox_packing::square(spec.columns, spec.layers, d, Vec2::ZERO);
+            (p.disks, p.porosity, p.porosity_definition)
+        }
+        BackfillPacking::Hexagonal => {
+            let p = rodbox_packing::hexagonal(spec.columns, spec.layers, d, HexRows::Alternating, Vec2::ZERO);
+            (p.disks, p.porosity, p.porosity_definition)
+        }
+        BackfillPacking::Random { porosity, seed, dispersion } => {
+            let rs = RandomSpec {
+                n: spec.columns * spec.layers,
+                diameter: d,
+                dispersion: *dispersion,
+                porosity: *porosity,
+                width: spec.columns as Real * d,
+                seed: *seed,
+                // frictionless growth: the box porosity is then reached without jamming stresses;
+                // the backfill gets its friction when it settles under gravity
+                friction: Some(0.0),
+            };
+            let mut m = spec.model;
+            m.dt = None;
+            let p = rodbox_packing::random(&rs, &m)?;
+            (p.disks, p.porosity, p.porosity_definition)
+        }
+        BackfillPacking::Disks { disks } => (disks.clone(), Real::NAN, "not computed for given disks".into()),
+    })
+}
+
+fn walls(width: Real, height: Real, wall_mu: Real) -> Vec<WallSpec> {
+    let top = 3.0 * height;
+    let mut right = WallSpec::fixed(RIGHT, Vec2::new(width, 0.0), Vec2::new(width, top));
+    right.contact = WallContact { kn: None, ks: None, mu: wall_mu };
+    vec![
+        WallSpec::fixed("floor", Vec2::new(-0.05 * width, 0.0), Vec2::new(1.6 * width, 0.0)),
+        WallSpec::fixed("left", Vec2::new(0.0, 0.0), Vec2::new(0.0, top)),
+        right,
+    ]
+}
+
+/// Backfill height: mean over `bins` column strips of the highest disk top.
+fn backfill_height(w: &Simulation, x0: Real, x1: Real, bins: usize) -> Real {
+    let mut top = vec![0.0_f64; bins];
+    for i in 0..w.len() {
+        let x = w.p.x[i];
+        if x < x0 || x > x1 {
+            continue;
+        }
+        let b = (((x - x0) / (x1 - x0)) * bins as Real) as usize;
+        let b = b.min(bins - 1);
+        top[b] = top[b].max(w.p.y[i] + w.p.radius[i]);
+    }
+    mean(&top)
+}
+
+/// Horizontal pressure profile on the wall: `depth_m`, `sigma_h_kpa`.
+fn profile(w: &Simulation, wall: usize, height: Real, bins: usize) -> Curve {
+    let mut f = vec![0.0; bins];
+    for c in w.wall_contacts(wall) {
+        let z = height - c.point.y;
+        let b = ((z / height) * bins as Real).floor();
+        let b = (b.max(0.0) as usize).min(bins - 1);
+        f[b] += c.force.x.abs();
+    }
+    let dz = height / bins as Real;
+    let t = w.spec.material.thickness;
+    let mut curve = Curve::new("pressure_profile", &["depth_m", "sigma_h_kpa"]);
+    for (k, fk) in f.iter().enumerate() {
+        curve.push(vec![(k as Real + 0.5) * dz, fk / (dz * t) / 1e3]);
+    }
+    curve
+}
+
+fn resultant_height(w: &Simulation, wall: usize) -> Real {
+    let cs = w.wall_contacts(wall);
+    let f: Real = cs.iter().map(|c| c.force.x.abs()).sum();
+    if f > 0.0 {
+        cs.iter().map(|c| c.force.x.abs() * c.point.y).sum::<Real>() / f
+    } else {
+        0.0 // no wall contact at that instant (JSON has no NaN; documented in the curve columns)
+    }
+}
+
+/// Moving average over `k` samples each side.
+fn smooth(v: &[Real], k: usize) -> Vec<Real> {
+    (0..v.len())
+        .map(|i| {
+            let lo = i.saturating_sub(k);
+            let hi = (i + k + 1).min(v.len());
+            mean(&v[lo..hi])
+        })
+        .collect()
+}
+
+struct Geometry {
+    width: Real,
+    height: Real,
+    weight: Real,
+}
+
+impl Geometry {
+    fn k_of(&self, force: Real, t: Real) -> Real {
+        let gamma = self.weight / (self.width * self.height * t);
+        2.0 * force / (gamma * self.height * self.height * t)
+    }
+}
+
+fn run_branch(
+    base: &Simulation,
+    spec: &WallTestSpec,
+    g: &Geometry,
+    active: bool,
+    ctl: &Control,
+    progress: (Real, Real),
+) -> Result<(Branch, bool), ScenarioError> {
+    let t0 = std::time::Instant::now();
+    let mut w = base.clone();
+    let wall = w.wall_index(RIGHT).expect("retaining wall");
+    let speed = if active { spec.active_speed_m_per_s } else { spec.passive_speed_m_per_s };
+    let max_ratio = if active { spec.active_max_ratio } else { spec.passive_max_ratio };
+    let sign = if active { 1.0 } else { -1.0 };
+    w.set_wall_control(wall, WallControl::Velocity { velocity: Vec2::new(sign * speed, 0.0), omega: 0.0 });
+    let travel = max_ratio * g.height;
+    let total_steps = (travel / speed / w.dt).ceil() as u64;
+    let per_sample = (total_steps / spec.samples as u64).max(1);
+    let th = w.spec.material.thickness;
+    let mut curve = Curve::new(
+        if active { "active" } else { "passive" },
+        &["displacement_ratio", "k_h", "wall_force_n", "resultant_height_ratio"],
+    );
+    let x0 = w.walls[wall].center.x;
+    let mut done = 0u64;
+    let mut cancelled = false;
+    while done < total_steps {
+        let mut fsum = 0.0;
+        let n = per_sample.min(total_steps - done);
+        for _ in 0..n {
+            w.step()?;
+            fsum += w.walls[wall].force.x;
+        }
+        done += n;
+        let f = fsum / n as Real;
+        let ratio = (w.walls[wall].center.x - x0) / g.height;
+        curve.push(vec![ratio, g.k_of(f, th), f, resultant_height(&w, wall) / g.height]);
+        ctl.report(
+            progress.0 + progress.1 * done as Real / total_steps as Real,
+            if active { "active" } else { "passive" },
+        );
+        if ctl.cancelled() {
+            cancelled = true;
+            break;
+        }
+    }
+    let k = curve.column("k_h").unwrap_or_default();
+    let r = curve.column("displacement_ratio").unwrap_or_default();
+    let q = k.len() - (k.len() / 4).max(1);
+    let k_large = mean(&k[q.min(k.len())..]);
+    let s = smooth(&k, (spec.samples / 50).max(1));
+    let (mut ie, mut ke) = (0, if active { Real::INFINITY } else { Real::NEG_INFINITY });
+    for (i, &v) in s.iter().enumerate() {
+        if (active && v < ke) || (!active && v > ke) {
+            ke = v;
+            ie = i;
+        }
+    }
+    let raw = if active {
+        k.iter().copied().fold(Real::INFINITY, Real::min)
+    } else {
+        k.iter().copied().fold(Real::NEG_INFINITY, Real::max)
+    };
+    // quasi-static: shear rate ~ v/H, pressure ~ mean vertical stress γH/2 (passive: K_p·γH/2)
+    let p_mean = 0.5 * g.weight / (g.width * th) * if active { 1.0 } else { ke.max(1.0) };
+    let qs = QuasiStatic::new(speed / g.height, spec.diameter, p_mean, w.spec.material.density);
+    let prof = profile(&w, wall, g.height, spec.profile_bins);
+    Ok((
+        Branch {
+            direction: if active { "active".into() } else { "passive".into() },
+            speed_m_per_s: speed,
+            k_large_displacement: k_large,
+            k_extreme: ke,
+            ratio_at_extreme: r.get(ie).copied().unwrap_or(Real::NAN),
+            k_raw_extreme: raw,
+            profile: prof,
+            quasi_static: qs,
+            steps: done,
+            wall_s: t0.elapsed().as_secs_f64(),
+            curve,
+        },
+        cancelled,
+    ))
+}
+
+/// Runs the wall test.
+pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, ScenarioError> {
+    spec.validate()?;
+    let t0 = std::time::Instant::now();
+    let mut notes = Vec::new();
+    ctl.report(0.0, "packing");
+    let (disks, packing_porosity, packing_def) = build_disks(spec)?;
+    let width = spec.columns as Real * spec.diameter;
+    let h0 = disks.iter().map(|d| d.pos.y + d.radius).fold(0.0, Real::max);
+    let mut model = spec.model;
+    if matches!(spec.packing, BackfillPacking::Random { .. }) {
+        // a generated random packing at 20.7 % is slightly pre-stressed (overlaps of ~1 % of r)
+        model.initial_overlap_tolerance = model.initial_overlap_tolerance.max(0.05);
+    }
+    let mut w = Simulation::new(model, &disks, &walls(width, h0, spec.wall_friction))?;
+    // settle under gravity until the unbalanced-force ratio is small
+    ctl.report(0.02, "settling");
+    let max_steps = (spec.settle_max_time_s / w.dt) as u64;
+    let chunk = 2000;
+    let mut settled = false;
+    let mut partial = false;
+    // the first fifth of settling (at least 0.03 s) runs with a global viscous drag of time
+    // constant 10 ms, which dissipates the small pre-stress of a generated random packing
+    let mean_mass = w.p.mass.iter().sum::<Real>() / w.len().max(1) as Real;
+    let drag_steps = ((0.2 * spec.settle_max_time_s).max(0.03) / w.dt) as u64;
+    w.set_viscous_drag(mean_mass / 0.01);
+    while w.steps < max_steps {
+        w.run(chunk)?;
+        if w.steps >= drag_steps {
+            w.set_viscous_drag(spec.model.viscous_drag);
+        }
+        if w.steps > drag_steps + 10 * chunk && w.unbalanced_force_ratio() < spec.settle_unbalanced_ratio {
+            settled = true;
+            break;
+        }
+        ctl.report(0.02 + 0.13 * w.steps as Real / max_steps as Real, "settling");
+        if ctl.cancelled() {
+            partial = true;
+            break;
+        }
+    }
+    let ubr = w.unbalanced_force_ratio();
+    if !settled && !partial {
+        notes.push(format!(
+            "settling stopped at the time limit {} s with unbalanced-force ratio {ubr:.2e} (target {:.1e})",
+            spec.settle_max_time_s, spec.settle_unbalanced_ratio
+        ));
+    }
+    let settle_time = w.time;
+    let height = backfill_height(&w, 0.0, width, (spec.columns / 5).max(1));
+    let weight: Real = w.p.mass.iter().sum::<Real>() * w.spec.gravity.length();
+    let g = Geometry { width, height, weight };
+    let th = w.spec.material.thickness;
+    let wall = w.wall_index(RIGHT).expect("retaining wall");
+    // K0 from the mean wall force over a short window at rest
+    let mut f0 = 0.0;
+    let nwin = 500;
+    for _ in 0..nwin {
+        w.step()?;
+        f0 += w.walls[wall].force.x;
+    }
+    let k0 = g.k_of(f0 / nwin as Real, th);
+    let k0_profile = profile(&w, wall, height, spec.profile_bins);
+    let d = spec.diameter;
+    let window = Rect::new(Vec2::new(2.0 * d, 2.0 * d), Vec2::new(width - 2.0 * d, (height - 2.0 * d).max(3.0 * d)));
+    let settled_porosity = w.porosity(&window);
+    let phi = spec.theory.phi_deg;
+    let delta = spec.wall_friction.atan().to_degrees();
+    let theory_err = |e: rodbox_theory::TheoryError| ScenarioError::Theory(e.to_string());
+    let coulomb_ka = rodbox_theory::coulomb_ka(phi, delta.min(phi)).ok();
+    let coulomb_kp = match rodbox_theory::coulomb_kp(phi, delta.min(phi)) {
+        Ok(v) => Some(v),
+        Err(e) => {
+            notes.push(format!("Coulomb K_p not available: {e}"));
+            None
+        }
+    };
+    let mut result = WallTestResult {
+        spec: spec.clone(),
+        particles: w.len(),
+        height_m: height,
+        width_m: width,
+        unit_weight_n_per_m3: weight / (width * height * th),
+        packing_porosity,
+        packing_porosity_definition: packing_def,
+        settled_porosity,
+        k0,
+        k0_profile,
+        settle_unbalanced_ratio: ubr,
+        settle_time_s: settle_time,
+        ka: None,
+        kp_peak: None,
+        kp_residual: None,
+        delta_deg: delta,
+        coulomb_ka,
+        coulomb_kp,
+        rankine_ka: rodbox_theory::rankine_ka(phi).map_err(theory_err)?,
+        rankine_kp: rodbox_theory::rankine_kp(phi).map_err(theory_err)?,
+        jaky_k0: rodbox_theory::jaky_k0(phi).map_err(theory_err)?,
+        branches: Vec::new(),
+        partial,
+        dt_s: w.dt,
+        wall_s: 0.0,
+        notes,
+    };
+    let mut dirs = Vec::new();
+    if matches!(spec.mode, WallMode::Active | WallMode::Both) {
+        dirs.push(true);
+    }
+    if matches!(spec.mode, WallMode::Passive | WallMode::Both) {
+        dirs.push(false);
+    }
+    // progress weights by planned travel time
+    let times: Vec<Real> = dirs
+        .iter()
+        .map(|&a| {
+            if a {
+                spec.active_max_ratio / spec.active_speed_m_per_s
+            } else {
+                spec.passive_max_ratio / spec.passive_speed_m_per_s
+            }
+        })
+        .collect();
+    let tsum: Real = times.iter().sum();
+    let mut start = 0.15;
+    for (k, &active) in dirs.iter().enumerate() {
+        if result.partial {
+            break;
+        }
+        let share = 0.85 * times[k] / tsum;
+        let (b, cancelled) = run_branch(&w, spec, &g, active, ctl, (start, share))?;
+        start += share;
+        if active {
+            result.ka = Some(b.k_large_displacement);
+        } else {
+            result.kp_peak = Some(b.k_extreme);
+            result.kp_residual = Some(b.k_large_displacement);
+        }
+        if b.quasi_static.flagged {
+            result.notes.push(format!(
+                "{} branch: inertial number {:.2e} exceeds {:.0e}; the result may depend on the wall speed",
+                b.direction,
+                b.quasi_static.inertial_number,
+                QuasiStatic::LIMIT
+            ));
+        }
+        result.branches.push(b);
+        result.partial |= cancelled;
+    }
+    result.wall_s = t0.elapsed().as_secs_f64();
+    ctl.report(1.0, "done");
+    Ok(result)
+}
+
+/// Quasi-static certification: the same test at half the wall speeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Certification {
+    /// Relative change of K_a at half speed.
+    pub ka_change: Option<Real>,
+    /// Relative change of K_p (peak) at half speed.
+    pub kp_peak_change: Option<Real>,
+    /// Relative change of K_p (residual) at half speed.
+    pub kp_residual_change: Option<Real>,
+    /// Tolerance (0.03).
+    pub tolerance: Real,
+    /// True when every change is within the tolerance.
+    pub passed: bool,
+    /// The half-speed result.
+    pub half_speed: Box<WallTestResult>,
+}
+
+/// Reruns `spec` at half speed and compares with `full`.
+pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Result<Certification, ScenarioError> {
+    let mut half = spec.clone();
+    half.active_speed_m_per_s *= 0.5;
+    half.passive_speed_m_per_s *= 0.5;
+    let h = run(&half, ctl)?;
+    let rel = |a: Option<Real>, b: Option<Real>| match (a, b) {
+        (Some(a), Some(b)) if a != 0.0 => Some((b - a).abs() / a.abs()),
+        _ => None,
+    };
+    let ka_change = rel(full.ka, h.ka);
+    let kp_peak_change = rel(full.kp_peak, h.kp_peak);
+    let kp_residual_change = rel(full.kp_residual, h.kp_residual);
+    let tol = 0.03;
+    let passed = [ka_change, kp_peak_change, kp_residual_change].iter().all(|c| c.is_none_or(|v| v <= tol));
+    Ok(Certification { ka_change, kp_peak_change, kp_residual_change, tolerance: tol, passed, half_speed: Box::new(h) })
 }

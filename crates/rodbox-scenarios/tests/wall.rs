@@ -1,0 +1,80 @@
+//! Retaining-wall test: the ordering K_a < K0 < K_p for a random packing, theory beside it,
+//! bad input named, cancellation gives a partial result.
+
+use rodbox_scenarios::wall::{self, BackfillPacking, WallTestSpec};
+use rodbox_scenarios::{Control, ScenarioSpec};
+
+fn small(seed: u64) -> WallTestSpec {
+    let mut s = WallTestSpec::default();
+    s.columns = 20;
+    s.layers = 6;
+    s.packing = BackfillPacking::Random { porosity: 0.207, seed, dispersion: 0.0 };
+    s.settle_max_time_s = 0.15;
+    s.active_max_ratio = 0.01;
+    s.passive_max_ratio = 0.03;
+    s.samples = 40;
+    // a 36 mm backfill needs a slower active wall than the paper-size default to stay below I = 1e-3
+    s.active_speed_m_per_s = 0.0005;
+    s.passive_speed_m_per_s = 0.0025;
+    s
+}
+
+#[test]
+fn random_backfill_orders_ka_k0_kp() {
+    let r = wall::run(&small(1), &Control::default()).unwrap();
+    let (ka, kp) = (r.ka.unwrap(), r.kp_peak.unwrap());
+    assert!(ka < r.k0 && r.k0 < kp, "K_a {ka}, K0 {}, K_p {kp}", r.k0);
+    assert!(!r.partial);
+    assert_eq!(r.branches.len(), 2);
+    // Rankine for the paper's 45.9 deg and a smooth wall
+    assert!((r.coulomb_ka.unwrap() - 0.1641).abs() < 1e-3 && (r.coulomb_kp.unwrap() - 6.095).abs() < 1e-2);
+    // porosity of the generated packing is the target, within 0.3 % absolute
+    assert!((r.packing_porosity - 0.207).abs() < 0.003, "{}", r.packing_porosity);
+    // every branch reports its inertial number, and these speeds are quasi-static
+    for b in &r.branches {
+        assert!(b.quasi_static.inertial_number > 0.0 && !b.quasi_static.flagged, "{:?}", b.quasi_static);
+    }
+    // the passive branch moved into the soil, the active one away
+    assert!(r.branches[0].curve.rows.last().unwrap()[0] > 0.0);
+    assert!(r.branches[1].curve.rows.last().unwrap()[0] < 0.0);
+}
+
+#[test]
+fn same_seed_same_result() {
+    let mut s = small(2);
+    s.mode = wall::WallMode::AtRest;
+    let a = wall::run(&s, &Control::default()).unwrap();
+    let b = wall::run(&s, &Control::default()).unwrap();
+    assert_eq!(a.k0.to_bits(), b.k0.to_bits());
+}
+
+#[test]
+fn bad_input_names_the_field() {
+    let mut s = small(1);
+    s.active_speed_m_per_s = -1.0;
+    let e = s.validate().unwrap_err().to_string();
+    assert!(e.contains("active_speed_m_per_s") && e.contains("-1"), "{e}");
+    let e =
+        serde_json::from_str::<ScenarioSpec>(r#"{"scenario":"retaining_wall","colums":10}"#).unwrap_err().to_string();
+    assert!(e.contains("colums"), "{e}");
+    let mut s = small(1);
+    s.packing = BackfillPacking::Random { porosity: 0.9, seed: 0, dispersion: 0.0 };
+    assert!(s.validate().unwrap_err().to_string().contains("packing.porosity"));
+}
+
+#[test]
+fn cancelled_run_is_partial() {
+    let ctl = Control::default();
+    ctl.cancel.store(true, std::sync::atomic::Ordering::SeqCst);
+    let r = wall::run(&small(1), &ctl).unwrap();
+    assert!(r.partial);
+}
+
+#[test]
+fn example_wall_files_parse() {
+    for f in ["wall-active", "wall-passive", "wall-active-ordered", "wall-passive-ordered"] {
+        let path = format!("{}/../../studies/{f}.json", env!("CARGO_MANIFEST_DIR"));
+        let s: ScenarioSpec = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        s.validate().unwrap();
+    }
+}

@@ -1,0 +1,27 @@
+# rodbox tasks (https://github.com/casey/just)
+
+# run a study: just study friction [--quick]
+study name *args:
+    cargo run --release -- study {{name}} {{args}}
+
+# the README's test command
+test:
+    cargo test --workspace
+
+# formatting and lints, as CI
+lint:
+    cargo fmt --all -- --check
+    cargo clippy --workspace --all-targets -- -D warnings
+
+# criterion benches and the peer bed benchmark
+bench:
+    cargo bench --workspace
+    cargo run --release -- bench bed --threads 1
+
+# run one scenario file: just run studies/wall-passive.json
+run file *args:
+    cargo run --release -- run {{file}} {{args}}
+
+# the LAMMPS comparison (needs lmp)
+peer:
+    cargo build --release && bash benches/peer/lammps.sh --pairs 3

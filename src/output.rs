@@ -1,0 +1,184 @@
+//! Writing scenario results: result.json, curves.csv, report.md and SVG plots.
+//!
+//! Files are written atomically (temporary file, then rename), so an interrupted run never
+//! leaves a half-written file behind.
+
+use anyhow::{Context, Result};
+use rodbox_plot::{Chart, HLine, Series};
+use rodbox_scenarios::direct_shear::DirectShearResult;
+use rodbox_scenarios::wall::WallTestResult;
+use rodbox_scenarios::ScenarioResult;
+use serde::Serialize;
+use std::path::Path;
+
+/// Writes `text` to `path` atomically.
+pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+/// The envelope of every result.json.
+#[derive(Serialize)]
+pub struct Envelope<'a, T: Serialize> {
+    /// rodbox version.
+    pub rodbox_version: &'a str,
+    /// True when the run was interrupted.
+    pub partial: bool,
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+    /// The result (inputs echoed inside).
+    #[serde(flatten)]
+    pub result: &'a T,
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or("n/a".into(), |x| format!("{x:.3}"))
+}
+
+/// Writes every output of a scenario into `dir`.
+pub fn write_scenario(dir: &Path, res: &ScenarioResult) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    match res {
+        ScenarioResult::RetainingWall(r) => write_wall(dir, res, r),
+        ScenarioResult::DirectShear(r) => write_shear(dir, res, r),
+    }
+}
+
+fn envelope_json(res: &ScenarioResult, partial: bool, wall_s: f64) -> Result<String> {
+    Ok(serde_json::to_string_pretty(&Envelope {
+        rodbox_version: env!("CARGO_PKG_VERSION"),
+        partial,
+        wall_s,
+        result: res,
+    })?)
+}
+
+/// The K_h–dH/H chart of a wall test.
+pub fn wall_chart(r: &WallTestResult, title: &str) -> Chart {
+    let mut c = Chart::new(title, "wall displacement ratio dH/H (-)", "K_h = 2F/(γH²t) (-)");
+    for b in &r.branches {
+        let x = b.curve.column("displacement_ratio").unwrap_or_default();
+        let y = b.curve.column("k_h").unwrap_or_default();
+        c = c.series(Series::line(format!("DEM {}", b.direction), x.into_iter().zip(y)));
+    }
+    if let Some(ka) = r.coulomb_ka {
+        c = c.hline(HLine::dashed(
+            format!("Coulomb K_a = {ka:.3} (φ = {:.1}°, δ = {:.1}°)", r.spec.theory.phi_deg, r.delta_deg),
+            ka,
+        ));
+    }
+    if let Some(kp) = r.coulomb_kp {
+        if r.branches.iter().any(|b| b.direction == "passive") {
+            c = c.hline(HLine::dashed(format!("Coulomb K_p = {kp:.2}"), kp));
+        }
+    }
+    c.hline(HLine::new(format!("DEM K0 = {:.3}", r.k0), r.k0))
+}
+
+fn write_wall(dir: &Path, res: &ScenarioResult, r: &WallTestResult) -> Result<()> {
+    write_atomic(&dir.join("result.json"), &envelope_json(res, r.partial, r.wall_s)?)?;
+    let mut csv = String::from("branch,displacement_ratio,k_h,wall_force_n,resultant_height_ratio\n");
+    for b in &r.branches {
+        for row in &b.curve.rows {
+            csv.push_str(&format!("{},{:.6e},{:.6e},{:.6e},{:.6e}\n", b.direction, row[0], row[1], row[2], row[3]));
+        }
+    }
+    write_atomic(&dir.join("curves.csv"), &csv)?;
+    write_atomic(
+        &dir.join("k_h.svg"),
+        &wall_chart(r, "Lateral earth pressure coefficient vs wall displacement").to_svg(),
+    )?;
+    let mut prof = Chart::new("Horizontal pressure on the wall", "σ_h (kPa)", "depth below the backfill surface (m)");
+    let pts = |c: &rodbox_scenarios::Curve| {
+        let d = c.column("depth_m").unwrap_or_default();
+        let s = c.column("sigma_h_kpa").unwrap_or_default();
+        s.into_iter().zip(d.into_iter().map(|z| -z)).collect::<Vec<_>>()
+    };
+    prof = prof.series(Series::line_markers("at rest", pts(&r.k0_profile)));
+    for b in &r.branches {
+        prof = prof.series(Series::line_markers(format!("end of {}", b.direction), pts(&b.profile)));
+    }
+    write_atomic(&dir.join("profile.svg"), &prof.to_svg())?;
+    let mut md = String::new();
+    md.push_str("# Retaining-wall test\n\n");
+    if r.partial {
+        md.push_str("> **Partial result**: the run was interrupted before the end.\n\n");
+    }
+    md.push_str(&format!(
+        "{} rods (d = {:.1} mm), packing `{}`, backfill H = {:.4} m, W = {:.3} m, γ = {:.0} N/m³, settled porosity {:.2} % (interior window), packing porosity {:.2} % ({}). Time step {:.3e} s; wall-clock {:.1} s.\n\n",
+        r.particles,
+        r.spec.diameter * 1e3,
+        packing_name(r),
+        r.height_m,
+        r.width_m,
+        r.unit_weight_n_per_m3,
+        100.0 * r.settled_porosity,
+        100.0 * r.packing_porosity,
+        r.packing_porosity_definition,
+        r.dt_s,
+        r.wall_s
+    ));
+    md.push_str("| quantity | DEM | theory |\n|---|---|---|\n");
+    md.push_str(&format!("| K0 (at rest) | {:.3} | Jaky 1 - sin φ = {:.3} |\n", r.k0, r.jaky_k0));
+    md.push_str(&format!(
+        "| K_a (large displacement) | {} | Coulomb {} / Rankine {:.3} |\n",
+        fmt_opt(r.ka),
+        fmt_opt(r.coulomb_ka),
+        r.rankine_ka
+    ));
+    md.push_str(&format!(
+        "| K_p peak (smoothed) | {} | Coulomb {} / Rankine {:.3} |\n",
+        fmt_opt(r.kp_peak),
+        fmt_opt(r.coulomb_kp),
+        r.rankine_kp
+    ));
+    md.push_str(&format!("| K_p at large displacement | {} | |\n\n", fmt_opt(r.kp_residual)));
+    md.push_str(&format!(
+        "Theory for φ = {:.1}° and wall friction δ = {:.1}°.\n\n",
+        r.spec.theory.phi_deg, r.delta_deg
+    ));
+    md.push_str("| branch | speed (mm/s) | to dH/H | inertial number I | quasi-static (I ≤ 1e-3) | steps | wall-clock (s) |\n|---|---|---|---|---|---|---|\n");
+    for b in &r.branches {
+        let last = b.curve.rows.last().map_or(0.0, |x| x[0]);
+        md.push_str(&format!(
+            "| {} | {:.2} | {:.4} | {:.2e} | {} | {} | {:.1} |\n",
+            b.direction,
+            b.speed_m_per_s * 1e3,
+            last,
+            b.quasi_static.inertial_number,
+            if b.quasi_static.flagged { "**no (flagged)**" } else { "yes" },
+            b.steps,
+            b.wall_s
+        ));
+    }
+    md.push_str("\n![K_h vs dH/H](k_h.svg)\n\n![pressure profile](profile.svg)\n");
+    if !r.notes.is_empty() {
+        md.push_str("\n## Notes\n\n");
+        for n in &r.notes {
+            md.push_str(&format!("- {n}\n"));
+        }
+    }
+    write_atomic(&dir.join("report.md"), &md)
+}
+
+/// Short name of the packing of a wall test.
+pub fn packing_name(r: &WallTestResult) -> String {
+    match &r.spec.packing {
+        rodbox_scenarios::wall::BackfillPacking::Square => "square lattice".into(),
+        rodbox_scenarios::wall::BackfillPacking::Hexagonal => "hexagonal lattice".into(),
+        rodbox_scenarios::wall::BackfillPacking::Random { seed, porosity, .. } => {
+            format!("random {:.1} % seed {seed}", porosity * 100.0)
+        }
+        rodbox_scenarios::wall::BackfillPacking::Disks { .. } => "from file".into(),
+    }
+}
+
+fn write_shear(dir: &Path, res: &ScenarioResult, r: &DirectShearResult) -> Result<()> {
+    let v = serde_json::to_value(r)?;
+    let partial = v.get("partial").and_then(|p| p.as_bool()).unwrap_or(false);
+    let wall_s = v.get("wall_s").and_then(|p| p.as_f64()).unwrap_or(0.0);
+    write_atomic(&dir.join("result.json"), &envelope_json(res, partial, wall_s)?)?;
+    crate::shear_report::write(dir, r)
+}
