@@ -526,8 +526,9 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
     let h0 = disks.iter().map(|d| d.pos.y + d.radius).fold(0.0, Real::max);
     let mut model = spec.model;
     if matches!(spec.packing, BackfillPacking::Random { .. }) {
-        // a generated random packing at 20.7 % is slightly pre-stressed (overlaps of ~1 % of r)
-        model.initial_overlap_tolerance = model.initial_overlap_tolerance.max(0.05);
+        // a generated random packing is relaxed by the engine but may be pre-stressed (overlaps of
+        // 1-5 % of r in small boxes); the drag phase of settling below dissipates that energy
+        model.initial_overlap_tolerance = model.initial_overlap_tolerance.max(0.2);
     }
     let mut w = Simulation::new(model, &disks, &walls(width, h0, spec.wall_friction))?;
     // settle under gravity until the unbalanced-force ratio is small

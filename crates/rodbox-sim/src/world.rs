@@ -2,15 +2,91 @@
 
 use crate::spec::SimSpec;
 use rayon::prelude::*;
-use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, History};
+use rodbox_contact::{
+    CohesionSpec, ContactInput, ContactLawSpec, ContactModel, CoulombCap, DampingSpec, History, LinearModel,
+    NormalSpec, RollingSpec, TangentialSpec,
+};
 use rodbox_core::grid::{CellGrid, PairList};
 use rodbox_core::{Disk, InputError, Particles, Real, Vec2};
 use rodbox_walls::{closest_point, Wall, WallSpec};
 
-/// Particles per parallel chunk of the particle passes.
-const PCHUNK: usize = 512;
-/// Pairs per parallel chunk of the pair pass.
-const KCHUNK: usize = 1024;
+/// Fewest particles per parallel chunk of the particle passes (below: one sequential chunk).
+const PMIN: usize = 64;
+/// Fewest pairs per parallel chunk of the pair pass.
+const KMIN: usize = 128;
+
+/// Chunk length splitting `n` items into one chunk per rayon thread (a multiple of 8), or `n`
+/// (one sequential chunk) when the pool has one thread or the chunks would be shorter than `min`.
+/// Chunking never changes results: every output slot is written by exactly one chunk and every
+/// sum runs in a fixed order inside one slot.
+fn chunk_len(n: usize, min: usize) -> usize {
+    let t = rayon::current_num_threads();
+    if t <= 1 || n < 2 * min {
+        return n.max(1);
+    }
+    let parts = t.min(n / min).max(1);
+    n.div_ceil(parts).div_ceil(8) * 8
+}
+
+/// The built-in linear law folded into constants, for the vectorised pair kernel. Mirrors
+/// `rodbox_contact::LinearModel::force` operation by operation (checked bitwise in the tests);
+/// `None` for laws the fast kernel does not cover (rolling resistance), which take the generic
+/// path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FastLinear {
+    kn: Real,
+    ks: Real,
+    mu: Real,
+    an: Real,
+    bn: Real,
+    at: Real,
+    bt: Real,
+    cap_total: Real,
+    f0: Real,
+}
+
+impl FastLinear {
+    fn from_spec(s: &ContactLawSpec) -> Option<Self> {
+        let kn = match s.normal {
+            NormalSpec::Linear { kn } => kn,
+            #[allow(unreachable_patterns)]
+            _ => return None,
+        };
+        let (ks, mu) = match s.tangential {
+            TangentialSpec::LinearCoulomb { ks, mu } => (ks, mu),
+            #[allow(unreachable_patterns)]
+            _ => return None,
+        };
+        let (an, bn, at, bt) = match s.damping {
+            DampingSpec::None => (0.0, 0.0, 0.0, 0.0),
+            DampingSpec::CriticalRatio { normal, tangential } => {
+                (2.0 * normal * kn.sqrt(), 0.0, 2.0 * tangential * ks.sqrt(), 0.0)
+            }
+            DampingSpec::MassVelocity { gamma_n, gamma_t } => (0.0, gamma_n, 0.0, gamma_t),
+            #[allow(unreachable_patterns)]
+            _ => return None,
+        };
+        match s.rolling {
+            RollingSpec::None => {}
+            _ => return None,
+        }
+        let f0 = match s.cohesion {
+            CohesionSpec::None => 0.0,
+            CohesionSpec::ConstantPull { f0 } => f0,
+            #[allow(unreachable_patterns)]
+            _ => return None,
+        };
+        let cap_total = if s.coulomb_cap == CoulombCap::Total { 1.0 } else { 0.0 };
+        Some(Self { kn, ks, mu, an, bn, at, bt, cap_total, f0 })
+    }
+
+    /// Damping coefficients `(c_n, c_t)` of a pair of effective mass `m_eff`.
+    #[inline(always)]
+    fn damping(&self, m_eff: Real) -> (Real, Real) {
+        let sq = m_eff.sqrt();
+        (self.an * sq + self.bn * m_eff, self.at * sq + self.bt * m_eff)
+    }
+}
 
 /// A run that cannot go on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -82,12 +158,28 @@ pub struct World<M: ContactModel> {
     // particle pairs
     pairs: PairList,
     hist: Vec<History>,
-    pfx: Vec<Real>,
-    pfy: Vec<Real>,
-    pti: Vec<Real>,
-    ptj: Vec<Real>,
-    jstart: Vec<u32>,
-    jlist: Vec<u32>,
+    /// Effective mass of each candidate pair (constant between rebuilds).
+    pmeff: Vec<Real>,
+    /// Damping coefficients `c_n`, `c_t` of each pair (fast kernel only).
+    pcn: Vec<Real>,
+    pct: Vec<Real>,
+    /// The fast kernel's law, when the run's law is the built-in linear one.
+    fast: Option<FastLinear>,
+    seg_first: Vec<u32>,
+    /// Force records `[fx, fy, t_i, t_j]`: record `k < m` is pair k's force on its particle j and
+    /// the torques on i and j, record `m + c` wall contact c's force and torque (twice), and the
+    /// last one stays zero. A slot index `q` in `nslot` means record `q >> 1` seen by particle
+    /// i (`q & 1 == 0`: minus the force, torque `t_i`) or by particle j / the walls' particle
+    /// (`q & 1 == 1`: the force, torque `t_j`).
+    sf: Vec<[Real; 4]>,
+    /// Per-particle rows of slot indices (i-role pairs, j-role pairs, walls, in that order, padded
+    /// with the zero slot to a common length when that costs little): `nslot[nstart[i]..nstart[i+1]]`.
+    nstart: Vec<u32>,
+    nslot: Vec<u32>,
+    /// When every row has the same length `kcol`: the slot table column by column
+    /// (`ncol[s * n + i]` = `nslot[i * kcol + s]`), for the vectorised gather.
+    kcol: Option<usize>,
+    ncol: Vec<u32>,
     // particle-wall candidates, sorted by (particle, global segment)
     seg_wall: Vec<u32>,
     seg_a: Vec<Vec2>,
@@ -107,15 +199,10 @@ pub struct World<M: ContactModel> {
     scratch_pairs: PairList,
 }
 
+/// Sign of `v` (1, -1, or 0 at zero and NaN), branch-free.
 #[inline(always)]
 fn sgn(v: Real) -> Real {
-    if v > 0.0 {
-        1.0
-    } else if v < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    ((v > 0.0) as i32 - (v < 0.0) as i32) as Real
 }
 
 fn wall_law_spec(base: &ContactLawSpec, w: &WallSpec) -> ContactLawSpec {
@@ -192,12 +279,16 @@ impl<M: ContactModel> World<M> {
             domain,
             pairs: PairList::default(),
             hist: Vec::new(),
-            pfx: Vec::new(),
-            pfy: Vec::new(),
-            pti: Vec::new(),
-            ptj: Vec::new(),
-            jstart: vec![0; n + 1],
-            jlist: Vec::new(),
+            pmeff: Vec::new(),
+            pcn: Vec::new(),
+            pct: Vec::new(),
+            fast: None,
+            seg_first: Vec::new(),
+            sf: Vec::new(),
+            nstart: vec![0; n + 1],
+            nslot: Vec::new(),
+            kcol: None,
+            ncol: Vec::new(),
             seg_wall,
             seg_a: vec![Vec2::ZERO; nseg],
             seg_b: vec![Vec2::ZERO; nseg],
@@ -214,6 +305,14 @@ impl<M: ContactModel> World<M> {
             grid: CellGrid::new(),
             scratch_pairs: PairList::default(),
         };
+        if std::any::TypeId::of::<M>() == std::any::TypeId::of::<LinearModel>() {
+            world.fast = FastLinear::from_spec(&world.spec.material.contact);
+        }
+        let mut g = 0u32;
+        for w in &world.walls {
+            world.seg_first.push(g);
+            g += w.local.len() as u32;
+        }
         let limit = world.critical_dt();
         world.dt = match world.spec.dt {
             Some(dt) if dt > limit => return Err(InputError::UnstableTimeStep { dt, limit }.into()),
@@ -267,6 +366,18 @@ impl<M: ContactModel> World<M> {
     /// True when the world has no particles.
     pub fn is_empty(&self) -> bool {
         self.p.is_empty()
+    }
+
+    /// Chunk lengths `(particles, pairs)` the passes use in the current rayon pool; a length
+    /// below [`World::len`] (or [`World::candidate_pairs`]) means that pass runs in parallel.
+    /// For tests of the parallel path; chunking never changes results.
+    pub fn chunk_lengths(&self) -> (usize, usize) {
+        (chunk_len(self.p.len(), PMIN), chunk_len(self.hist.len(), KMIN))
+    }
+
+    /// True when the pair pass uses the vectorised kernel of the built-in linear law.
+    pub fn uses_fast_kernel(&self) -> bool {
+        self.fast.is_some()
     }
 
     /// Number of candidate pairs in the current Verlet list.
@@ -342,25 +453,34 @@ impl<M: ContactModel> World<M> {
         self.scratch_pairs = std::mem::replace(&mut self.pairs, new);
         self.hist = hist;
         let m = self.pairs.len();
-        self.pfx.resize(m, 0.0);
-        self.pfy.resize(m, 0.0);
-        self.pti.resize(m, 0.0);
-        self.ptj.resize(m, 0.0);
+        {
+            let im = &self.p.inv_mass;
+            self.pmeff.clear();
+            self.pmeff
+                .extend(self.pairs.i.iter().zip(&self.pairs.j).map(|(&i, &j)| 1.0 / (im[i as usize] + im[j as usize])));
+            self.pcn.clear();
+            self.pct.clear();
+            if let Some(f) = self.fast {
+                for &me in &self.pmeff {
+                    let (cn, ct) = f.damping(me);
+                    self.pcn.push(cn);
+                    self.pct.push(ct);
+                }
+            }
+        }
         // j-role CSR, pair indices ascending within each row
-        self.jstart.clear();
-        self.jstart.resize(n + 1, 0);
+        let mut jstart = vec![0u32; n + 1];
         for &j in &self.pairs.j {
-            self.jstart[j as usize + 1] += 1;
+            jstart[j as usize + 1] += 1;
         }
         for i in 0..n {
-            self.jstart[i + 1] += self.jstart[i];
+            jstart[i + 1] += jstart[i];
         }
-        self.jlist.clear();
-        self.jlist.resize(m, 0);
-        let mut fill: Vec<u32> = self.jstart[..n].to_vec();
+        let mut jlist = vec![0u32; m];
+        let mut fill: Vec<u32> = jstart[..n].to_vec();
         for k in 0..m {
             let j = self.pairs.j[k] as usize;
-            self.jlist[fill[j] as usize] = k as u32;
+            jlist[fill[j] as usize] = k as u32;
             fill[j] += 1;
         }
         // wall candidates, sorted by (particle, segment)
@@ -402,6 +522,49 @@ impl<M: ContactModel> World<M> {
         self.wstart = wstart;
         self.wc_f.resize(nw, Vec2::ZERO);
         self.wc_t.resize(nw, 0.0);
+        // force slots and per-particle slot rows
+        self.sf.clear();
+        self.sf.resize(m + nw + 1, [0.0; 4]);
+        let zero = 2 * (m + nw) as u32 + 1;
+        let start = &self.pairs.start;
+        let deg = |i: usize| {
+            (start[i + 1] - start[i] + jstart[i + 1] - jstart[i] + self.wstart[i + 1] - self.wstart[i]) as usize
+        };
+        let kmax = (0..n).map(deg).max().unwrap_or(0);
+        let total: usize = 2 * m + nw;
+        let pad = kmax * n <= 2 * total + n;
+        self.nstart.clear();
+        self.nslot.clear();
+        self.nstart.push(0);
+        for i in 0..n {
+            for q in start[i]..start[i + 1] {
+                self.nslot.push(2 * q);
+            }
+            for &q in &jlist[jstart[i] as usize..jstart[i + 1] as usize] {
+                self.nslot.push(2 * q + 1);
+            }
+            for c in self.wstart[i]..self.wstart[i + 1] {
+                self.nslot.push(2 * (m as u32 + c) + 1);
+            }
+            if pad {
+                for _ in deg(i)..kmax {
+                    self.nslot.push(zero);
+                }
+            }
+            self.nstart.push(self.nslot.len() as u32);
+        }
+        self.ncol.clear();
+        if pad {
+            self.kcol = Some(kmax);
+            self.ncol.resize(kmax * n, zero);
+            for i in 0..n {
+                for s in 0..kmax {
+                    self.ncol[s * n + i] = self.nslot[i * kmax + s];
+                }
+            }
+        } else {
+            self.kcol = None;
+        }
         self.wc_q.resize(nw, Vec2::ZERO);
         self.xref.clone_from(&self.p.x);
         self.yref.clone_from(&self.p.y);
@@ -471,6 +634,8 @@ impl<M: ContactModel> World<M> {
     /// rebuild (NaN-poisoned: any non-finite position gives a non-finite result).
     fn kick_drift(&mut self, h: Real, dt: Real) -> Real {
         let p = &mut self.p;
+        let n = p.len();
+        let cl = chunk_len(n, PMIN);
         let (xref, yref) = (&self.xref, &self.yref);
         let chunk = |c: usize,
                      x: &mut [Real],
@@ -485,39 +650,62 @@ impl<M: ContactModel> World<M> {
                      im: &[Real],
                      ii: &[Real]|
          -> Real {
-            let base = c * PCHUNK;
-            let mut m: Real = 0.0;
-            let mut bad = false;
-            for k in 0..x.len() {
+            let len = x.len();
+            let base = c * cl;
+            let (xr, yr) = (&xref[base..base + len], &yref[base..base + len]);
+            let (y, vx, vy, om, th) = (&mut y[..len], &mut vx[..len], &mut vy[..len], &mut om[..len], &mut th[..len]);
+            let (fx, fy, tq, im, ii) = (&fx[..len], &fy[..len], &tq[..len], &im[..len], &ii[..len]);
+            for k in 0..len {
                 vx[k] += h * fx[k] * im[k];
                 vy[k] += h * fy[k] * im[k];
                 om[k] += h * tq[k] * ii[k];
                 x[k] += dt * vx[k];
                 y[k] += dt * vy[k];
                 th[k] += dt * om[k];
-                let dx = x[k] - xref[base + k];
-                let dy = y[k] - yref[base + k];
-                let d2 = dx * dx + dy * dy;
-                bad |= !d2.is_finite() || !om[k].is_finite();
-                m = m.max(d2);
             }
-            if bad {
+            // eight independent lanes so that the max and the finiteness check vectorise; a
+            // non-finite d2 or omega poisons the check sum (0·inf = NaN)
+            let mut m = [0.0 as Real; 8];
+            let mut chk = [0.0 as Real; 8];
+            let lane =
+                |m: &mut [Real; 8], chk: &mut [Real; 8], l: usize, x: Real, xr: Real, y: Real, yr: Real, om: Real| {
+                    let (dx, dy) = (x - xr, y - yr);
+                    let d2 = dx * dx + dy * dy;
+                    chk[l] += 0.0 * (d2 + om);
+                    m[l] = if d2 > m[l] { d2 } else { m[l] };
+                };
+            let n8 = len / 8 * 8;
+            for ((((xc, xrc), yc), yrc), oc) in x[..n8]
+                .chunks_exact(8)
+                .zip(xr[..n8].chunks_exact(8))
+                .zip(y[..n8].chunks_exact(8))
+                .zip(yr[..n8].chunks_exact(8))
+                .zip(om[..n8].chunks_exact(8))
+            {
+                for l in 0..8 {
+                    lane(&mut m, &mut chk, l, xc[l], xrc[l], yc[l], yrc[l], oc[l]);
+                }
+            }
+            for k in n8..len {
+                lane(&mut m, &mut chk, 0, x[k], xr[k], y[k], yr[k], om[k]);
+            }
+            if chk.iter().sum::<Real>().is_nan() {
                 Real::NAN
             } else {
-                m
+                m.iter().fold(0.0, |a: Real, &b| a.max(b))
             }
         };
         let combine = |a: Real, b: Real| if a.is_nan() || b.is_nan() { Real::NAN } else { a.max(b) };
-        if rayon::current_num_threads() > 1 && p.len() > PCHUNK {
-            p.x.par_chunks_mut(PCHUNK)
-                .zip(p.y.par_chunks_mut(PCHUNK))
-                .zip(p.vx.par_chunks_mut(PCHUNK))
-                .zip(p.vy.par_chunks_mut(PCHUNK))
-                .zip(p.omega.par_chunks_mut(PCHUNK))
-                .zip(p.theta.par_chunks_mut(PCHUNK))
+        if cl < n {
+            p.x.par_chunks_mut(cl)
+                .zip(p.y.par_chunks_mut(cl))
+                .zip(p.vx.par_chunks_mut(cl))
+                .zip(p.vy.par_chunks_mut(cl))
+                .zip(p.omega.par_chunks_mut(cl))
+                .zip(p.theta.par_chunks_mut(cl))
                 .enumerate()
                 .map(|(c, (((((x, y), vx), vy), om), th))| {
-                    let r = c * PCHUNK..(c * PCHUNK + x.len());
+                    let r = c * cl..(c * cl + x.len());
                     chunk(
                         c,
                         x,
@@ -535,7 +723,6 @@ impl<M: ContactModel> World<M> {
                 })
                 .reduce(|| 0.0, combine)
         } else {
-            let n = p.len();
             chunk(
                 0,
                 &mut p.x,
@@ -544,7 +731,7 @@ impl<M: ContactModel> World<M> {
                 &mut p.vy,
                 &mut p.omega,
                 &mut p.theta,
-                &p.fx[..n],
+                &p.fx,
                 &p.fy,
                 &p.torque,
                 &p.inv_mass,
@@ -568,61 +755,27 @@ impl<M: ContactModel> World<M> {
     }
 
     fn pair_pass(&mut self, dt: Real) {
-        let p = &self.p;
-        let law = self.law;
-        let (pi, pj) = (&self.pairs.i, &self.pairs.j);
-        let kernel =
-            |base: usize, hist: &mut [History], fx: &mut [Real], fy: &mut [Real], ti: &mut [Real], tj: &mut [Real]| {
-                for k in 0..hist.len() {
-                    let i = pi[base + k] as usize;
-                    let j = pj[base + k] as usize;
-                    let dx = p.x[j] - p.x[i];
-                    let dy = p.y[j] - p.y[i];
-                    let d2 = dx * dx + dy * dy;
-                    let (ri, rj) = (p.radius[i], p.radius[j]);
-                    let rs = ri + rj;
-                    if d2 >= rs * rs {
-                        hist[k] = History::default();
-                        fx[k] = 0.0;
-                        fy[k] = 0.0;
-                        ti[k] = 0.0;
-                        tj[k] = 0.0;
-                        continue;
-                    }
-                    let d = d2.sqrt();
-                    let inv = 1.0 / d;
-                    let (nx, ny) = (dx * inv, dy * inv);
-                    let (tx, ty) = (-ny, nx);
-                    let dvx = p.vx[j] - p.vx[i];
-                    let dvy = p.vy[j] - p.vy[i];
-                    let (wi, wj) = (p.omega[i], p.omega[j]);
-                    let c = ContactInput {
-                        overlap: rs - d,
-                        vn: dvx * nx + dvy * ny,
-                        vt: dvx * tx + dvy * ty - (wi * ri + wj * rj),
-                        w_rel: wj - wi,
-                        m_eff: 1.0 / (p.inv_mass[i] + p.inv_mass[j]),
-                        r_eff: ri * rj / rs,
-                    };
-                    let o = law.force(&c, &mut hist[k], dt);
-                    fx[k] = o.fnorm * nx + o.ft * tx;
-                    fy[k] = o.fnorm * ny + o.ft * ty;
-                    ti[k] = -ri * o.ft - o.mroll;
-                    tj[k] = -rj * o.ft + o.mroll;
-                }
-            };
         let m = self.hist.len();
-        if rayon::current_num_threads() > 1 && m > KCHUNK {
+        let cl = chunk_len(m, KMIN);
+        let p = &self.p;
+        let (pi, pj, pmeff, pcn, pct) = (&self.pairs.i, &self.pairs.j, &self.pmeff, &self.pcn, &self.pct);
+        let law = self.law;
+        let fast = self.fast;
+        let kernel = |base: usize, hist: &mut [History], sf: &mut [[Real; 4]]| {
+            let r = base..base + hist.len();
+            match fast {
+                Some(f) => fast_pairs(&f, p, &pi[r.clone()], &pj[r.clone()], &pcn[r.clone()], &pct[r], dt, hist, sf),
+                None => generic_pairs(&law, p, &pi[r.clone()], &pj[r.clone()], &pmeff[r], dt, hist, sf),
+            }
+        };
+        if cl < m {
             self.hist
-                .par_chunks_mut(KCHUNK)
-                .zip(self.pfx.par_chunks_mut(KCHUNK))
-                .zip(self.pfy.par_chunks_mut(KCHUNK))
-                .zip(self.pti.par_chunks_mut(KCHUNK))
-                .zip(self.ptj.par_chunks_mut(KCHUNK))
+                .par_chunks_mut(cl)
+                .zip(self.sf[..m].par_chunks_mut(cl))
                 .enumerate()
-                .for_each(|(c, ((((h, fx), fy), ti), tj))| kernel(c * KCHUNK, h, fx, fy, ti, tj));
+                .for_each(|(c, (h, sf))| kernel(c * cl, h, sf));
         } else {
-            kernel(0, &mut self.hist, &mut self.pfx, &mut self.pfy, &mut self.pti, &mut self.ptj);
+            kernel(0, &mut self.hist, &mut self.sf[..m]);
         }
     }
 
@@ -636,12 +789,8 @@ impl<M: ContactModel> World<M> {
                 *f = Vec2::ZERO;
             }
         }
-        let mut seg_first = Vec::with_capacity(self.walls.len());
-        let mut g = 0u32;
-        for w in &self.walls {
-            seg_first.push(g);
-            g += w.local.len() as u32;
-        }
+        let seg_first = &self.seg_first;
+        let nsf = self.hist.len();
         for c in 0..self.wc_p.len() {
             let i = self.wc_p[c] as usize;
             let s = self.wc_s[c] as usize;
@@ -654,6 +803,7 @@ impl<M: ContactModel> World<M> {
                 self.wc_hist[c] = History::default();
                 self.wc_f[c] = Vec2::ZERO;
                 self.wc_t[c] = 0.0;
+                self.sf[nsf + c] = [0.0; 4];
                 continue;
             }
             let d = d2.sqrt();
@@ -673,6 +823,7 @@ impl<M: ContactModel> World<M> {
             let f = o.fnorm * n + o.ft * t;
             self.wc_f[c] = f;
             self.wc_t[c] = -r * o.ft + o.mroll;
+            self.sf[nsf + c] = [f.x, f.y, self.wc_t[c], self.wc_t[c]];
             self.wc_q[c] = q;
             let wall = &mut self.walls[wi];
             wall.force -= f;
@@ -687,10 +838,11 @@ impl<M: ContactModel> World<M> {
         let g = self.spec.gravity;
         let alpha = self.spec.local_damping;
         let drag = self.spec.viscous_drag;
-        let (start, jstart, jlist) = (&self.pairs.start, &self.jstart, &self.jlist);
-        let (pfx, pfy, pti, ptj) = (&self.pfx, &self.pfy, &self.pti, &self.ptj);
-        let (wstart, wc_f, wc_t) = (&self.wstart, &self.wc_f, &self.wc_t);
+        let (nstart, nslot, sf, ncol, kcol) = (&self.nstart, &self.nslot, &self.sf, &self.ncol, self.kcol);
         let (mass, im, ii) = (&p.mass, &p.inv_mass, &p.inv_inertia);
+        let n = p.len();
+        let cl = chunk_len(n, PMIN);
+        let damped = alpha != 0.0 || drag != 0.0;
         let chunk = |c: usize,
                      fxo: &mut [Real],
                      fyo: &mut [Real],
@@ -698,48 +850,75 @@ impl<M: ContactModel> World<M> {
                      vx: &mut [Real],
                      vy: &mut [Real],
                      om: &mut [Real]| {
-            let base = c * PCHUNK;
-            for k in 0..fxo.len() {
-                let i = base + k;
-                let mut fx = mass[i] * g.x;
-                let mut fy = mass[i] * g.y;
-                let mut tq = 0.0;
-                for q in start[i] as usize..start[i + 1] as usize {
-                    fx -= pfx[q];
-                    fy -= pfy[q];
-                    tq += pti[q];
+            let len = fxo.len();
+            let base = c * cl;
+            let (fyo, tqo, vx, vy, om) =
+                (&mut fyo[..len], &mut tqo[..len], &mut vx[..len], &mut vy[..len], &mut om[..len]);
+            let (mass, im, ii) = (&mass[base..base + len], &im[base..base + len], &ii[base..base + len]);
+            for k in 0..len {
+                fxo[k] = mass[k] * g.x;
+                fyo[k] = mass[k] * g.y;
+                tqo[k] = 0.0;
+            }
+            match kcol {
+                Some(kc) => {
+                    // column by column: the same summation order as the row loop below, but a
+                    // loop over particles that vectorises (gathers; clamped index, see fast_pairs)
+                    let last = sf.len() - 1;
+                    for s in 0..kc {
+                        let col = &ncol[s * n + base..s * n + base + len];
+                        for k in 0..len {
+                            let q = col[k];
+                            let r = sf[((q >> 1) as usize).min(last)];
+                            let j_role = q & 1 == 1;
+                            let sg = if j_role { 1.0 } else { -1.0 };
+                            fxo[k] += sg * r[0];
+                            fyo[k] += sg * r[1];
+                            tqo[k] += if j_role { r[3] } else { r[2] };
+                        }
+                    }
                 }
-                for &q in &jlist[jstart[i] as usize..jstart[i + 1] as usize] {
-                    let q = q as usize;
-                    fx += pfx[q];
-                    fy += pfy[q];
-                    tq += ptj[q];
+                None => {
+                    for k in 0..len {
+                        let i = base + k;
+                        for &q in &nslot[nstart[i] as usize..nstart[i + 1] as usize] {
+                            let r = sf[(q >> 1) as usize];
+                            let j_role = q & 1 == 1;
+                            // particle i of the pair gets minus the force on j (x + (-1)·y == x - y)
+                            let sg = if j_role { 1.0 } else { -1.0 };
+                            fxo[k] += sg * r[0];
+                            fyo[k] += sg * r[1];
+                            tqo[k] += if j_role { r[3] } else { r[2] };
+                        }
+                    }
                 }
-                for q in wstart[i] as usize..wstart[i + 1] as usize {
-                    fx += wc_f[q].x;
-                    fy += wc_f[q].y;
-                    tq += wc_t[q];
+            }
+            if damped {
+                for k in 0..len {
+                    let (mut fx, mut fy, mut tq) = (fxo[k], fyo[k], tqo[k]);
+                    fx -= drag * vx[k];
+                    fy -= drag * vy[k];
+                    fx -= alpha * fx.abs() * sgn(vx[k]);
+                    fy -= alpha * fy.abs() * sgn(vy[k]);
+                    tq -= alpha * tq.abs() * sgn(om[k]);
+                    fxo[k] = fx;
+                    fyo[k] = fy;
+                    tqo[k] = tq;
                 }
-                fx -= drag * vx[k];
-                fy -= drag * vy[k];
-                fx -= alpha * fx.abs() * sgn(vx[k]);
-                fy -= alpha * fy.abs() * sgn(vy[k]);
-                tq -= alpha * tq.abs() * sgn(om[k]);
-                fxo[k] = fx;
-                fyo[k] = fy;
-                tqo[k] = tq;
-                vx[k] += h * fx * im[i];
-                vy[k] += h * fy * im[i];
-                om[k] += h * tq * ii[i];
+            }
+            for k in 0..len {
+                vx[k] += h * fxo[k] * im[k];
+                vy[k] += h * fyo[k] * im[k];
+                om[k] += h * tqo[k] * ii[k];
             }
         };
-        if rayon::current_num_threads() > 1 && p.x.len() > PCHUNK {
-            p.fx.par_chunks_mut(PCHUNK)
-                .zip(p.fy.par_chunks_mut(PCHUNK))
-                .zip(p.torque.par_chunks_mut(PCHUNK))
-                .zip(p.vx.par_chunks_mut(PCHUNK))
-                .zip(p.vy.par_chunks_mut(PCHUNK))
-                .zip(p.omega.par_chunks_mut(PCHUNK))
+        if cl < n {
+            p.fx.par_chunks_mut(cl)
+                .zip(p.fy.par_chunks_mut(cl))
+                .zip(p.torque.par_chunks_mut(cl))
+                .zip(p.vx.par_chunks_mut(cl))
+                .zip(p.vy.par_chunks_mut(cl))
+                .zip(p.omega.par_chunks_mut(cl))
                 .enumerate()
                 .for_each(|(c, (((((fx, fy), tq), vx), vy), om))| chunk(c, fx, fy, tq, vx, vy, om));
         } else {
@@ -750,7 +929,7 @@ impl<M: ContactModel> World<M> {
     /// Pair forces on particle j of every candidate pair: `(i, j, force on j)`; zero when apart.
     pub fn pair_forces(&self) -> impl Iterator<Item = (usize, usize, Vec2)> + '_ {
         (0..self.pairs.len())
-            .map(|k| (self.pairs.i[k] as usize, self.pairs.j[k] as usize, Vec2::new(self.pfx[k], self.pfy[k])))
+            .map(|k| (self.pairs.i[k] as usize, self.pairs.j[k] as usize, Vec2::new(self.sf[k][0], self.sf[k][1])))
     }
 
     /// Touching particle-wall contacts of wall `w` with their force on the wall.
@@ -785,7 +964,7 @@ impl<M: ContactModel> World<M> {
         let p = &self.p;
         let mut v = Vec::new();
         for k in 0..self.pairs.len() {
-            let f = Vec2::new(self.pfx[k], self.pfy[k]);
+            let f = Vec2::new(self.sf[k][0], self.sf[k][1]);
             if f == Vec2::ZERO {
                 continue;
             }
@@ -843,7 +1022,7 @@ impl<M: ContactModel> World<M> {
         self.wc_p.clear();
         self.wc_s.clear();
         self.wc_hist.clear();
-        self.jstart = vec![0; n + 1];
+        self.nstart = vec![0; n + 1];
         self.wstart = vec![0; n + 1];
         self.rebuild();
         self.compute_forces();
@@ -854,5 +1033,175 @@ impl<M: ContactModel> World<M> {
         self.walls[w].control = control;
         let kn = self.wall_kn[w];
         self.walls[w].update_kinematic(self.dt, kn, self.spec.material.thickness);
+    }
+}
+
+/// The pair kernel for any law: one candidate pair at a time.
+fn generic_pairs<M: ContactModel>(
+    law: &M,
+    p: &Particles,
+    pi: &[u32],
+    pj: &[u32],
+    meff: &[Real],
+    dt: Real,
+    hist: &mut [History],
+    sf: &mut [[Real; 4]],
+) {
+    for k in 0..hist.len() {
+        let i = pi[k] as usize;
+        let j = pj[k] as usize;
+        let dx = p.x[j] - p.x[i];
+        let dy = p.y[j] - p.y[i];
+        let d2 = dx * dx + dy * dy;
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let rs = ri + rj;
+        if d2 >= rs * rs {
+            hist[k] = History::default();
+            sf[k] = [0.0; 4];
+            continue;
+        }
+        let d = d2.sqrt();
+        let inv = 1.0 / d;
+        let (nx, ny) = (dx * inv, dy * inv);
+        let (tx, ty) = (-ny, nx);
+        let dvx = p.vx[j] - p.vx[i];
+        let dvy = p.vy[j] - p.vy[i];
+        let (wi, wj) = (p.omega[i], p.omega[j]);
+        let c = ContactInput {
+            overlap: rs - d,
+            vn: dvx * nx + dvy * ny,
+            vt: dvx * tx + dvy * ty - (wi * ri + wj * rj),
+            w_rel: wj - wi,
+            m_eff: meff[k],
+            r_eff: ri * rj / rs,
+        };
+        let o = law.force(&c, &mut hist[k], dt);
+        let fx = o.fnorm * nx + o.ft * tx;
+        let fy = o.fnorm * ny + o.ft * ty;
+        sf[k] = [fx, fy, -ri * o.ft - o.mroll, -rj * o.ft + o.mroll];
+    }
+}
+
+/// The pair kernel for the built-in linear law without rolling resistance: one branch-free loop
+/// (contact or not is a select) that the compiler vectorises, particle data fetched with gathers.
+/// Indices are clamped with `min(n - 1)` (a no-op for valid lists) so that the bounds checks fold
+/// away without `unsafe`. Bitwise the same results as [`generic_pairs`] with `LinearModel`.
+fn fast_pairs(
+    f: &FastLinear,
+    p: &Particles,
+    pi: &[u32],
+    pj: &[u32],
+    pcn: &[Real],
+    pct: &[Real],
+    dt: Real,
+    hist: &mut [History],
+    sf: &mut [[Real; 4]],
+) {
+    let m = hist.len();
+    let n = p.x.len();
+    if m == 0 || n == 0 {
+        return;
+    }
+    let last = n - 1;
+    let (px, py, pvx, pvy, pom, prad) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.omega[..n], &p.radius[..n]);
+    let (pi, pj, cn, ct, sf) = (&pi[..m], &pj[..m], &pcn[..m], &pct[..m], &mut sf[..m]);
+    for c in 0..m {
+        let i = (pi[c] as usize).min(last);
+        let j = (pj[c] as usize).min(last);
+        let (ri, rj) = (prad[i], prad[j]);
+        let dx = px[j] - px[i];
+        let dy = py[j] - py[i];
+        let dvx = pvx[j] - pvx[i];
+        let dvy = pvy[j] - pvy[i];
+        let d2 = dx * dx + dy * dy;
+        let rs = ri + rj;
+        let d = d2.sqrt();
+        let inv = 1.0 / d;
+        let (nx, ny) = (dx * inv, dy * inv);
+        let (tx, ty) = (-ny, nx);
+        let overlap = rs - d;
+        let touch = d2 < rs * rs && overlap > 0.0;
+        let vn = dvx * nx + dvy * ny;
+        let vt = dvx * tx + dvy * ty - (pom[i] * ri + pom[j] * rj);
+        let fe = f.kn * overlap;
+        let fd = -cn[c] * vn;
+        let fnorm = fe + fd - f.f0;
+        let cap = f.mu * ((fe + f.cap_total * fd).abs() + f.f0);
+        let fs0 = hist[c].fs - f.ks * vt * dt;
+        let ft0 = fs0 - ct[c] * vt;
+        let slip = ft0.abs() > cap;
+        let ft = if slip { cap.copysign(ft0) } else { ft0 };
+        let fs = if slip { ft + ct[c] * vt } else { fs0 };
+        let ax = fnorm * nx + ft * tx;
+        let ay = fnorm * ny + ft * ty;
+        hist[c] = History { fs: if touch { fs } else { 0.0 }, mr: 0.0 };
+        sf[c] = if touch { [ax, ay, -ri * ft - 0.0, -rj * ft + 0.0] } else { [0.0; 4] };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn laws() -> Vec<ContactLawSpec> {
+        let mut v = Vec::new();
+        for damping in [
+            DampingSpec::None,
+            DampingSpec::MassVelocity { gamma_n: 200.0, gamma_t: 100.0 },
+            DampingSpec::CriticalRatio { normal: 0.3, tangential: 0.1 },
+        ] {
+            for cap in [CoulombCap::Elastic, CoulombCap::Total] {
+                for cohesion in [CohesionSpec::None, CohesionSpec::ConstantPull { f0: 0.5 }] {
+                    let mut l = ContactLawSpec::linear(10.35e6, 1.95e6, 0.382).with_damping(damping);
+                    l.coulomb_cap = cap;
+                    l.cohesion = cohesion;
+                    v.push(l);
+                }
+            }
+        }
+        v
+    }
+
+    proptest! {
+        /// The vectorised kernel gives the same bits as the generic kernel with `LinearModel`.
+        #[test]
+        fn fast_kernel_equals_generic_bitwise(
+            pts in proptest::collection::vec((-4e-3f64..4e-3, -4e-3f64..4e-3, -1.0f64..1.0, -1.0f64..1.0, -100.0f64..100.0, 2e-3f64..4e-3), 2..12),
+            fs in -5.0f64..5.0, dt in prop_oneof![Just(0.0), Just(5e-6)],
+        ) {
+            let disks: Vec<Disk> = pts.iter().map(|&(x, y, vx, vy, w, r)| Disk { pos: Vec2::new(x, y), radius: r, vel: Vec2::new(vx, vy), omega: w }).collect();
+            let p = Particles::from_disks(&disks, 2702.0, 1.0);
+            let n = p.len();
+            let (mut pi, mut pj) = (Vec::new(), Vec::new());
+            for i in 0..n { for j in i + 1..n { pi.push(i as u32); pj.push(j as u32); } }
+            let m = pi.len();
+            let meff: Vec<Real> = (0..m).map(|k| 1.0 / (p.inv_mass[pi[k] as usize] + p.inv_mass[pj[k] as usize])).collect();
+            for spec in laws() {
+                let f = FastLinear::from_spec(&spec).expect("fast law");
+                let law = LinearModel::new(&spec);
+                let (cn, ct): (Vec<Real>, Vec<Real>) = meff.iter().map(|&me| f.damping(me)).unzip();
+                let h0: Vec<History> = (0..m).map(|k| History { fs: fs * (k as Real - 2.0), mr: 0.0 }).collect();
+                let (mut ha, mut hb) = (h0.clone(), h0);
+                let (mut sa, mut sb) = (vec![[0.0; 4]; m], vec![[7.0; 4]; m]);
+                generic_pairs(&law, &p, &pi, &pj, &meff, dt, &mut ha, &mut sa);
+                fast_pairs(&f, &p, &pi, &pj, &cn, &ct, dt, &mut hb, &mut sb);
+                for k in 0..m {
+                    prop_assert_eq!(ha[k].fs.to_bits(), hb[k].fs.to_bits(), "history of pair {}", k);
+                    for c in 0..4 {
+                        // +0 and -0 are the same force
+                        prop_assert!(sa[k][c] == sb[k][c], "pair {} lane {}: {} vs {}", k, c, sa[k][c], sb[k][c]);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rolling_resistance_takes_the_generic_path() {
+        let mut l = ContactLawSpec::default();
+        l.rolling = RollingSpec::Linear { mu_r: 0.1 };
+        assert!(FastLinear::from_spec(&l).is_none());
+        assert!(FastLinear::from_spec(&ContactLawSpec::default()).is_some());
     }
 }
