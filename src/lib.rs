@@ -8,6 +8,7 @@
 pub mod bench;
 pub mod output;
 pub mod shear_report;
+pub mod slurm;
 pub mod study_run;
 
 pub use rodbox_contact as contact;

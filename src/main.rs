@@ -30,9 +30,10 @@ enum Cmd {
         quiet: bool,
     },
     /// Parameter studies: `study friction|stiffness|diameter|packing|all|FILE`, or
-    /// `study plan NAME`, `study run-one SPEC --out DIR`, `study aggregate DIR`.
+    /// `study plan NAME`, `study run-one SPEC --out DIR`, `study aggregate DIR`,
+    /// `study submit NAME --slurm`, `study status DIR`.
     Study {
-        /// A study name or file, or one of `plan`, `run-one`, `aggregate`.
+        /// A study name or file, or one of `plan`, `run-one`, `aggregate`, `submit`, `status`.
         target: String,
         /// The argument of `plan` / `run-one` / `aggregate`.
         arg: Option<String>,
@@ -48,6 +49,9 @@ enum Cmd {
         /// rayon threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// `study submit` flags (see docs/cluster.md).
+        #[command(flatten)]
+        slurm: rodbox::slurm::SlurmArgs,
     },
     /// Benchmarks.
     Bench {
@@ -154,7 +158,14 @@ fn headline(res: &ScenarioResult) -> String {
     }
 }
 
-fn study_cmd(target: &str, arg: Option<&str>, out: Option<PathBuf>, quick: bool, quiet: bool) -> Result<()> {
+fn study_cmd(
+    target: &str,
+    arg: Option<&str>,
+    out: Option<PathBuf>,
+    quick: bool,
+    quiet: bool,
+    slurm: &rodbox::slurm::SlurmArgs,
+) -> Result<()> {
     use rodbox::study_run;
     let load = |name: &str| -> Result<rodbox_study::StudySpec> {
         let s = study_run::load(name)?;
@@ -200,6 +211,16 @@ fn study_cmd(target: &str, arg: Option<&str>, out: Option<PathBuf>, quick: bool,
             let runs = rodbox_study::plan(&study)?;
             let o = study_run::write_aggregate(&study, &runs, &dir)?;
             println!("aggregated {} of {} runs into {}", o.finished, o.planned, dir.join("study.json").display());
+        }
+        "submit" => {
+            let name = arg.context("usage: rodbox study submit STUDY --slurm [--quick] [--out DIR] [--resume]")?;
+            let s = load(name)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("results").join(&s.name));
+            rodbox::slurm::submit(&s, &out, slurm)?;
+        }
+        "status" => {
+            let dir = PathBuf::from(arg.context("usage: rodbox study status DIR")?);
+            print!("{}", rodbox::slurm::status(&dir)?.text);
         }
         name => {
             let names: Vec<&str> =
@@ -255,15 +276,26 @@ fn main() -> Result<()> {
                         c.kp_residual_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
                         if c.passed { "passed (< 3 %)" } else { "FAILED (>= 3 %)" }
                     );
-                } else {
-                    eprintln!("--certify for direct shear: see the direct shear report's speed check");
+                } else if let (ScenarioSpec::DirectShear(s), ScenarioResult::DirectShear(r)) = (&spec, &res) {
+                    let (ctl, pb) = progress_control(quiet, "half speed");
+                    let c = rodbox_scenarios::direct_shear::certify(s, r, &ctl)?;
+                    if let Some(pb) = &pb {
+                        pb.finish_and_clear();
+                    }
+                    rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
+                    println!(
+                        "certify (half speed): change of phi {}, largest change of a peak {:.2} % -> {}",
+                        c.phi_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
+                        100.0 * c.max_peak_change,
+                        if c.passed { "passed (< 3 %)" } else { "FAILED (>= 3 %)" }
+                    );
                 }
             }
             println!("wrote {}", out.display());
         }
-        Cmd::Study { target, arg, out, quick, quiet, threads } => {
+        Cmd::Study { target, arg, out, quick, quiet, threads, slurm } => {
             let pool = pool(threads)?;
-            pool.install(|| study_cmd(&target, arg.as_deref(), out, quick, quiet))?;
+            pool.install(|| study_cmd(&target, arg.as_deref(), out, quick, quiet, &slurm))?;
         }
         Cmd::Bench { which: BenchCmd::Bed { nx, ny, steps, threads, json } } => {
             anyhow::ensure!(nx >= 2 && ny >= 1, "--nx must be >= 2 and --ny >= 1 (got {nx}, {ny})");

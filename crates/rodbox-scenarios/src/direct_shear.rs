@@ -778,3 +778,42 @@ fn run_one(
     };
     Ok((Some(test), cancelled))
 }
+
+/// Quasi-static certification of a direct shear test: the same test at half the shear speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Certification {
+    /// Relative change of φ (peak envelope) at half speed.
+    pub phi_change: Option<Real>,
+    /// Largest relative change of a peak stress at half speed.
+    pub max_peak_change: Real,
+    /// Tolerance (0.03).
+    pub tolerance: Real,
+    /// True when every change is within the tolerance.
+    pub passed: bool,
+    /// The half-speed result.
+    pub half_speed: Box<DirectShearResult>,
+}
+
+/// Reruns `spec` at half the shear speed and compares with `full`.
+pub fn certify(
+    spec: &DirectShearSpec,
+    full: &DirectShearResult,
+    ctl: &Control,
+) -> Result<Certification, ScenarioError> {
+    let mut half = spec.clone();
+    half.shear_speed_m_per_s *= 0.5;
+    let h = run(&half, ctl)?;
+    let phi_change = match (&full.mohr_coulomb, &h.mohr_coulomb) {
+        (Some(a), Some(b)) => Some((b.phi_deg - a.phi_deg).abs() / a.phi_deg.abs()),
+        _ => None,
+    };
+    let max_peak_change = full
+        .tests
+        .iter()
+        .zip(&h.tests)
+        .map(|(a, b)| (b.peak_stress_kpa - a.peak_stress_kpa).abs() / a.peak_stress_kpa.abs())
+        .fold(0.0, Real::max);
+    let tolerance = 0.03;
+    let passed = phi_change.is_none_or(|c| c <= tolerance) && max_peak_change <= tolerance;
+    Ok(Certification { phi_change, max_peak_change, tolerance, passed, half_speed: Box::new(h) })
+}
