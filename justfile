@@ -25,3 +25,11 @@ run file *args:
 # the LAMMPS comparison (needs lmp)
 peer:
     cargo build --release && bash benches/peer/lammps.sh --pairs 3
+
+# blind proof of the diagnosis (add --quick for the reduced one)
+prove *args:
+    cargo run --release -- prove {{args}}
+
+# diagnose recordings: just diagnose --scenario test.json --recording a.csv --out DIR
+diagnose *args:
+    cargo run --release -- diagnose {{args}}

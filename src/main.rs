@@ -53,6 +53,43 @@ enum Cmd {
         #[command(flatten)]
         slurm: rodbox::slurm::SlurmArgs,
     },
+    /// Diagnoses direct shear recordings against the model: locates the mismatch, names the
+    /// missing physics, refits, validates on a held-out recording.
+    Diagnose {
+        /// The test the recordings come from (a direct_shear scenario file; Table 1 base model).
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Recording CSV (one per normal stress; `sigma_<Pa>.csv` names give the stress).
+        #[arg(long, required = true)]
+        recording: Vec<PathBuf>,
+        /// Packing CSV per recording (e.g. settled positions), in the same order.
+        #[arg(long)]
+        packing: Vec<PathBuf>,
+        /// Normal stress (kPa) when the file name does not give it.
+        #[arg(long)]
+        normal_stress_kpa: Option<f64>,
+        /// Column mapping `quantity=HEADER` (quantities: shear_displacement, shear_stress, vertical_displacement).
+        #[arg(long)]
+        column: Vec<String>,
+        /// Output folder.
+        #[arg(long, default_value = "results/diagnosis")]
+        out: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Blind proof of the diagnosis on concealed synthetic recordings (confusion matrix).
+    Prove {
+        /// Reduced proof (2 normal stresses, 2 mm, 3 cases).
+        #[arg(long)]
+        quick: bool,
+        /// Output folder.
+        #[arg(long, default_value = "results/prove")]
+        out: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -296,6 +333,62 @@ fn main() -> Result<()> {
         Cmd::Study { target, arg, out, quick, quiet, threads, slurm } => {
             let pool = pool(threads)?;
             pool.install(|| study_cmd(&target, arg.as_deref(), out, quick, quiet, &slurm))?;
+        }
+        Cmd::Diagnose { scenario, recording, packing, normal_stress_kpa, column, out, quiet } => {
+            let ScenarioSpec::DirectShear(ds) = read_scenario(&scenario)? else {
+                anyhow::bail!(
+                    "{}: diagnose needs a direct_shear scenario (the wall test is not supported yet)",
+                    scenario.display()
+                );
+            };
+            anyhow::ensure!(
+                packing.is_empty() || packing.len() == recording.len(),
+                "give one --packing per --recording ({} packings for {} recordings)",
+                packing.len(),
+                recording.len()
+            );
+            let cfg = rodbox_diagnose::DiagnoseConfig { scenario: ds, ..Default::default() };
+            let packs: Vec<Option<PathBuf>> =
+                if packing.is_empty() { vec![None; recording.len()] } else { packing.into_iter().map(Some).collect() };
+            let (ctl, pb) = progress_control(quiet, "diagnose");
+            let d = rodbox_diagnose::diagnose_files(&cfg, &recording, &packs, normal_stress_kpa, &column, &out, &ctl)?;
+            if let Some(pb) = pb {
+                pb.finish_and_clear();
+            }
+            println!("missing physics: {}; wrote {}", d.missing_physics, out.join("diagnosis.md").display());
+        }
+        Cmd::Prove { quick, out, quiet } => {
+            let mut cfg = rodbox_diagnose::ProveConfig::default();
+            if quick {
+                let mut s = rodbox_scenarios::direct_shear::DirectShearSpec::default();
+                s.gap_m = 1e-3;
+                s.consolidation.drag_duration_s = 0.06;
+                s.consolidation.settle_duration_s = 0.03;
+                s.consolidation.reference_duration_s = 0.008;
+                cfg.diagnose.scenario = s;
+                cfg.diagnose.candidates =
+                    vec![rodbox_diagnose::Candidate::Cohesion, rodbox_diagnose::Candidate::RollingResistance];
+                cfg.diagnose.golden_iters = 4;
+                cfg.diagnose.mu_factors = vec![0.8, 1.25];
+                cfg.diagnose.refine_iters = 0;
+                cfg.diagnose.rate_check = false;
+                cfg.normal_stresses_kpa = vec![27.24, 108.96];
+                cfg.shear_mm = 2.0;
+                cfg.cases = vec![
+                    rodbox_diagnose::Hidden::Cohesion,
+                    rodbox_diagnose::Hidden::RollingResistance,
+                    rodbox_diagnose::Hidden::None,
+                ];
+            }
+            let (ctl, pb) = progress_control(quiet, "prove");
+            let rep = rodbox_diagnose::prove(&cfg, &ctl)?;
+            if let Some(pb) = pb {
+                pb.finish_and_clear();
+            }
+            std::fs::create_dir_all(&out)?;
+            rodbox::output::write_atomic(&out.join("prove.md"), &rep.to_markdown())?;
+            rodbox::output::write_atomic(&out.join("prove.json"), &serde_json::to_string_pretty(&rep)?)?;
+            println!("{}", rep.to_markdown());
         }
         Cmd::Bench { which: BenchCmd::Bed { nx, ny, steps, threads, json } } => {
             anyhow::ensure!(nx >= 2 && ny >= 1, "--nx must be >= 2 and --ny >= 1 (got {nx}, {ny})");

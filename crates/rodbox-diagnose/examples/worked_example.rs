@@ -1,0 +1,40 @@
+//! Diagnoses a folder of direct shear recordings `sigma_<Pa>.csv` (with optional
+//! `settled_positions_sigma_<Pa>.csv` packings) in a LAMMPS-like rig (no platen tilt, no local
+//! damping, mass-velocity dashpot γ_n = 6720 1/s, total Coulomb cap, μ = 0.3819), writing into OUT.
+//!
+//! `cargo run --release -p rodbox-diagnose --example worked_example -- DIR OUT`
+
+use rodbox_contact::{CoulombCap, DampingSpec};
+use rodbox_diagnose::{diagnose_files, DiagnoseConfig};
+use std::path::PathBuf;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let dir = PathBuf::from(args.get(1).expect("DIR"));
+    let out = PathBuf::from(args.get(2).map(String::as_str).unwrap_or("diagnosis-out"));
+    let mut cfg = DiagnoseConfig::default();
+    let s = &mut cfg.scenario;
+    s.platen_rotate = false;
+    s.model.local_damping = 0.0;
+    let c = &mut s.model.material.contact;
+    c.damping = DampingSpec::MassVelocity { gamma_n: 6720.0, gamma_t: 0.0 };
+    c.coulomb_cap = CoulombCap::Total;
+    let (kn, ks) = (c.kn(), c.ks());
+    c.set_kn_ks_mu(kn, ks, 0.3819);
+    let mut recs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.file_name().map(|n| n.to_string_lossy().starts_with("sigma_")).unwrap_or(false))
+        .collect();
+    recs.sort();
+    let packs: Vec<Option<PathBuf>> = recs
+        .iter()
+        .map(|p| {
+            let q = dir.join(format!("settled_positions_{}", p.file_name().unwrap().to_string_lossy()));
+            q.exists().then_some(q)
+        })
+        .collect();
+    let ctl = rodbox_scenarios::Control::default();
+    let d = diagnose_files(&cfg, &recs, &packs, None, &[], &out, &ctl).expect("diagnosis");
+    println!("{}", d.to_markdown());
+}

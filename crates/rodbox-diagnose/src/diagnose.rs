@@ -1,0 +1,907 @@
+//! The diagnosis: base calibration, standardised region residuals, candidate physics, acceptance.
+
+use crate::features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS};
+use crate::recording::Recording;
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use rodbox_contact::{CohesionSpec, RollingSpec};
+use rodbox_core::{Disk, Vec2};
+use rodbox_scenarios::direct_shear::{self, DirectShearSpec};
+use rodbox_scenarios::{Control, ScenarioError};
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// Errors of a diagnosis.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DiagnoseError {
+    /// The scenario (rig) cannot be run.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// Too few recordings or inconsistent inputs.
+    #[error("diagnose: {0}")]
+    Input(String),
+    /// Cancelled by the caller.
+    #[error("diagnose: cancelled")]
+    Cancelled,
+}
+
+/// Candidate physics that the engine can model and the diagnosis fits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Candidate {
+    /// Constant pull-off force per contact, `CohesionSpec::ConstantPull { f0 }` (N).
+    Cohesion,
+    /// PFC rrlinear-type rolling resistance, `RollingSpec::Linear { mu_r }`.
+    RollingResistance,
+    /// Friction of the box walls and the platen (`wall_friction`).
+    WallFriction,
+}
+
+impl Candidate {
+    /// The name used in `missing_physics`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Candidate::Cohesion => "cohesion",
+            Candidate::RollingResistance => "rolling_resistance",
+            Candidate::WallFriction => "wall_friction",
+        }
+    }
+    /// Parameter name and unit.
+    pub fn parameter(self) -> (&'static str, &'static str) {
+        match self {
+            Candidate::Cohesion => ("f0", "N per contact"),
+            Candidate::RollingResistance => ("mu_r", "-"),
+            Candidate::WallFriction => ("mu_wall", "-"),
+        }
+    }
+    /// Default magnitude grid (physically plausible range).
+    pub fn default_grid(self) -> Vec<f64> {
+        match self {
+            Candidate::Cohesion => vec![1.0, 2.5, 5.0, 10.0, 20.0],
+            Candidate::RollingResistance => vec![0.02, 0.05, 0.1, 0.2, 0.4],
+            Candidate::WallFriction => vec![0.05, 0.15, 0.3, 0.5],
+        }
+    }
+}
+
+/// Model parameters varied by the diagnosis (everything else comes from the scenario).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    /// Inter-particle friction coefficient.
+    pub mu: f64,
+    /// Pull-off force per contact (N); 0 = off.
+    pub cohesion_f0: f64,
+    /// Rolling resistance coefficient; 0 = off.
+    pub rolling_mu_r: f64,
+    /// Wall friction coefficient (replaces the scenario's).
+    pub wall_friction: f64,
+    /// Factor on the shear speed (1 = as the scenario; 0.5 = the rate check).
+    pub speed_factor: f64,
+}
+
+impl Params {
+    fn with(mut self, c: Candidate, m: f64) -> Self {
+        match c {
+            Candidate::Cohesion => self.cohesion_f0 = m,
+            Candidate::RollingResistance => self.rolling_mu_r = m,
+            Candidate::WallFriction => self.wall_friction = m,
+        }
+        self
+    }
+}
+
+/// Settings of a diagnosis.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DiagnoseConfig {
+    /// The rig and the base model; its `normal_stresses_kpa` is ignored (the recordings' are used)
+    /// and its `shear_displacement_m` is replaced by the recordings' last displacement.
+    pub scenario: DirectShearSpec,
+    /// Index (in order of increasing normal stress) of the held-out recording; default the second
+    /// highest.
+    pub holdout: Option<usize>,
+    /// Perturbed packings used for the simulation's own scatter (default 3).
+    pub scatter_seeds: usize,
+    /// Seeds averaged per loss evaluation (default 1).
+    pub seeds_per_eval: usize,
+    /// Jitter of the packing positions, in rod diameters (default 1e-4).
+    pub jitter_d: f64,
+    /// Search range of μ (default [0.1, 1.0]).
+    pub mu_range: [f64; 2],
+    /// Golden-section iterations for μ (default 8).
+    pub golden_iters: usize,
+    /// Candidates tried (default cohesion, rolling resistance, wall friction).
+    pub candidates: Vec<Candidate>,
+    /// Factors on the base μ tried with each candidate magnitude (default 0.8, 1, 1.25).
+    pub mu_factors: Vec<f64>,
+    /// Golden-section refinements of the best magnitude between its grid neighbours (default 3).
+    pub refine_iters: usize,
+    /// Relative model-form tolerance added to every feature's sd, as a fraction of the feature's
+    /// mean magnitude over the recordings (default 0.02).
+    pub model_tolerance: f64,
+    /// Whether to rerun the base model at half the shear speed (default true).
+    pub rate_check: bool,
+    /// Seed offset of the packing perturbations (default 1).
+    pub seed: u64,
+    /// Time-step safety factor override (None = the scenario's).
+    pub dt_safety: Option<f64>,
+}
+
+impl Default for DiagnoseConfig {
+    fn default() -> Self {
+        Self {
+            scenario: DirectShearSpec::default(),
+            holdout: None,
+            scatter_seeds: 3,
+            seeds_per_eval: 1,
+            jitter_d: 1e-4,
+            mu_range: [0.1, 1.0],
+            golden_iters: 8,
+            candidates: vec![Candidate::Cohesion, Candidate::RollingResistance, Candidate::WallFriction],
+            mu_factors: vec![0.8, 1.0, 1.25],
+            refine_iters: 3,
+            model_tolerance: 0.02,
+            rate_check: true,
+            seed: 1,
+            dt_safety: None,
+        }
+    }
+}
+
+/// One recording to diagnose, with its packing if the recording comes with one (e.g. the settled
+/// positions); otherwise the scenario's packing is used.
+#[derive(Debug, Clone)]
+pub struct CaseInput {
+    /// The recording.
+    pub recording: Recording,
+    /// Packing (box coordinates), or None for the scenario's.
+    pub packing: Option<Vec<Disk>>,
+}
+
+/// A simulated curve (mm, kPa).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SimCurve {
+    /// Shear displacement (mm).
+    pub u_mm: Vec<f64>,
+    /// Shear stress (kPa).
+    pub tau_kpa: Vec<f64>,
+    /// Platen rise (mm).
+    pub v_mm: Vec<f64>,
+}
+
+/// The residual of one region of one curve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RegionResidual {
+    /// Recording name.
+    pub curve: String,
+    /// Normal stress (kPa).
+    pub normal_stress_kpa: f64,
+    /// Whether the curve was fitted (false: held out).
+    pub fitted: bool,
+    /// Region / feature name.
+    pub region: String,
+    /// Unit of the values.
+    pub unit: String,
+    /// Value in the recording.
+    pub recording: f64,
+    /// Value in the simulation (mean over the seeds).
+    pub simulation: f64,
+    /// simulation − recording.
+    pub difference: f64,
+    /// Combined standard deviation (simulation scatter, recording noise, model tolerance).
+    pub sd: f64,
+    /// Standardised residual (difference / sd).
+    pub z: f64,
+}
+
+/// A region where the base model misses the recording (|z| > 2 on some curve).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Mismatch {
+    /// Region / feature name.
+    pub region: String,
+    /// Unit of the sizes.
+    pub unit: String,
+    /// (normal stress kPa, simulation − recording, z) per curve.
+    pub by_normal_stress: Vec<(f64, f64, f64)>,
+    /// "grows with normal stress", "shrinks with normal stress" or "roughly constant".
+    pub trend: String,
+}
+
+/// The fit of one candidate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateResult {
+    /// Candidate name.
+    pub name: String,
+    /// Parameter name.
+    pub parameter: String,
+    /// Unit of the parameter.
+    pub unit: String,
+    /// Fitted magnitude.
+    pub value: f64,
+    /// Range where the fitted loss (profiled over μ) is below its minimum + 1.
+    pub interval: [f64; 2],
+    /// μ fitted jointly.
+    pub mu: f64,
+    /// Whether the best magnitude is at the edge of the plausible grid.
+    pub at_grid_edge: bool,
+    /// Fitted-set loss (sum of z²).
+    pub fitted_loss: f64,
+    /// Held-out loss (sum of z²).
+    pub heldout_loss: f64,
+    /// Held-out improvement Σ (z²_base − z²_candidate).
+    pub heldout_improvement: f64,
+    /// Its standard error, 2·sqrt(Σ (z_base − z_candidate)²) (from a 1-sd change of the data).
+    pub heldout_se: f64,
+    /// BIC (χ² + k ln n) of the base and of the candidate.
+    pub bic: [f64; 2],
+    /// Accepted as the missing physics.
+    pub accepted: bool,
+}
+
+/// A parameter of the final model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FittedParameter {
+    /// Name.
+    pub name: String,
+    /// Value.
+    pub value: f64,
+    /// Interval (loss < min + 1).
+    pub interval: [f64; 2],
+    /// Unit.
+    pub unit: String,
+}
+
+/// Losses (sums of z²) before and after.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Errors {
+    /// Fitted set, base model.
+    pub fitted_before: f64,
+    /// Fitted set, final model.
+    pub fitted_after: f64,
+    /// Held-out set, base model.
+    pub heldout_before: f64,
+    /// Held-out set, final model.
+    pub heldout_after: f64,
+    /// Number of fitted features.
+    pub n_fitted: usize,
+    /// Number of held-out features.
+    pub n_heldout: usize,
+}
+
+/// The rate check (rerun at half the shear speed).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RateCheck {
+    /// Largest change of a feature, in units of its simulation sd.
+    pub max_change_sd: f64,
+    /// Whether the rate is implicated (a change > 2 sd).
+    pub sensitive: bool,
+}
+
+/// Physics on the issue's list that the engine does not model yet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NotModelled {
+    /// Name.
+    pub name: String,
+    /// Why it was not tested.
+    pub reason: String,
+}
+
+/// Curves of one recording for the plots.
+#[derive(Debug, Clone, Default)]
+pub struct CurveSet {
+    /// Name.
+    pub name: String,
+    /// Normal stress (kPa).
+    pub normal_stress_kpa: f64,
+    /// The recording.
+    pub recording: SimCurve,
+    /// Base model (seed 1).
+    pub base: SimCurve,
+    /// Final model (seed 1), equal to base when nothing was accepted.
+    pub improved: SimCurve,
+}
+
+/// The result of a diagnosis.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Diagnosis {
+    /// Recording names, in order of increasing normal stress.
+    pub recordings: Vec<String>,
+    /// Their normal stresses (kPa).
+    pub normal_stresses_kpa: Vec<f64>,
+    /// Names of the held-out recordings.
+    pub heldout: Vec<String>,
+    /// Base calibration: μ and its interval.
+    pub base_mu: FittedParameter,
+    /// Regions where the base model misses (|z| > 2), sizes in the recording's units.
+    pub mismatch: Vec<Mismatch>,
+    /// Residuals of the base model.
+    pub residuals_before: Vec<RegionResidual>,
+    /// Residuals of the final model.
+    pub residuals_after: Vec<RegionResidual>,
+    /// Candidates, ranked by fitted-set improvement (best first).
+    pub candidates: Vec<CandidateResult>,
+    /// Candidates of the issue's list not modelled yet.
+    pub not_modelled: Vec<NotModelled>,
+    /// Rate check, when run.
+    pub rate: Option<RateCheck>,
+    /// Mohr-Coulomb intercept of the peaks: recording and base simulation (kPa).
+    pub intercept_kpa: [f64; 2],
+    /// Notes on the rig (mismatches that the rig, not the particles, likely causes).
+    pub rig_notes: Vec<String>,
+    /// One of `none`, `cohesion`, `rolling_resistance`, `wall_friction`, `rate`.
+    pub missing_physics: String,
+    /// Parameters of the final model with intervals.
+    pub fitted: Vec<FittedParameter>,
+    /// Errors before and after.
+    pub errors: Errors,
+    /// Simulations run.
+    pub simulations: usize,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// Curves for the plots (not serialised).
+    #[serde(skip)]
+    pub curves: Vec<CurveSet>,
+}
+
+/// Box width, split height (m) and shear displacement (mm) of the simulated rig.
+#[derive(Debug, Clone, Copy)]
+pub struct Rig {
+    /// Inner box width (m).
+    pub width: f64,
+    /// Split height (m).
+    pub split: f64,
+    /// Shear displacement to reach (mm).
+    pub shear_mm: f64,
+}
+
+/// The single-stress spec of one simulation: the scenario with `p` applied, the packing `disks`
+/// jittered by `jitter_d` rod diameters (uniform, seeded by `seed`), and the rig fixed.
+pub fn perturbed_spec(
+    scenario: &DirectShearSpec,
+    disks: &[Disk],
+    rig: Rig,
+    sigma_kpa: f64,
+    p: &Params,
+    seed: u64,
+    jitter_d: f64,
+    dt_safety: Option<f64>,
+) -> DirectShearSpec {
+    let mut s = scenario.clone();
+    let d = 2.0 * disks.iter().map(|d| d.radius).sum::<f64>() / disks.len().max(1) as f64;
+    let mut rng = Pcg64::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1));
+    let amp = jitter_d * d;
+    let disks: Vec<Disk> = disks
+        .iter()
+        .map(|k| {
+            let dx = amp * (rng.gen::<f64>() * 2.0 - 1.0);
+            let dy = amp * (rng.gen::<f64>() * 2.0 - 1.0);
+            Disk::at_rest(k.pos + Vec2::new(dx, dy), k.radius)
+        })
+        .collect();
+    s.packing_disks = Some(disks);
+    s.box_width_m = Some(rig.width);
+    s.split_height_m = Some(rig.split);
+    s.normal_stresses_kpa = vec![sigma_kpa];
+    s.shear_displacement_m = rig.shear_mm * 1e-3;
+    s.shear_speed_m_per_s *= p.speed_factor;
+    s.wall_friction = p.wall_friction;
+    s.snapshot_displacements_mm.clear();
+    if let Some(f) = dt_safety {
+        s.model.dt_safety = f;
+        s.model.dt = None;
+    }
+    let c = &mut s.model.material.contact;
+    let (kn, ks) = (c.kn(), c.ks());
+    c.set_kn_ks_mu(kn, ks, p.mu);
+    c.cohesion =
+        if p.cohesion_f0 > 0.0 { CohesionSpec::ConstantPull { f0: p.cohesion_f0 } } else { CohesionSpec::None };
+    c.rolling = if p.rolling_mu_r > 0.0 { RollingSpec::Linear { mu_r: p.rolling_mu_r } } else { RollingSpec::None };
+    s
+}
+
+/// Runs one single-stress spec and returns its curve (mm, kPa).
+pub fn run_curve(spec: &DirectShearSpec, ctl: &Control) -> Result<SimCurve, DiagnoseError> {
+    let r = direct_shear::run(spec, ctl)?;
+    let t = r.tests.first().ok_or(DiagnoseError::Cancelled)?;
+    let col = |n: &str| t.curve.column(n).unwrap_or_default();
+    Ok(SimCurve {
+        u_mm: col("shear_displacement_mm"),
+        tau_kpa: col("shear_stress_kpa"),
+        v_mm: col("vertical_displacement_mm"),
+    })
+}
+
+/// Loss, z per case and curves of one evaluation.
+type LossOut = (f64, Vec<[f64; 7]>, Vec<SimCurve>);
+
+struct Engine<'a> {
+    cfg: &'a DiagnoseConfig,
+    cases: Vec<CaseInput>,
+    width: f64,
+    split: f64,
+    shear_mm: f64,
+    ctl: &'a Control,
+    count: AtomicUsize,
+}
+
+impl Engine<'_> {
+    fn spec(&self, case: usize, p: &Params, seed: u64) -> Result<DirectShearSpec, DiagnoseError> {
+        let base_disks = match &self.cases[case].packing {
+            Some(d) => d.clone(),
+            None => self.cfg.scenario.geometry()?.0,
+        };
+        let rig = Rig { width: self.width, split: self.split, shear_mm: self.shear_mm };
+        Ok(perturbed_spec(
+            &self.cfg.scenario,
+            &base_disks,
+            rig,
+            self.cases[case].recording.normal_stress_kpa,
+            p,
+            seed ^ (case as u64).wrapping_mul(0x51_7CC1_B727_220A),
+            self.cfg.jitter_d,
+            self.cfg.dt_safety,
+        ))
+    }
+
+    fn simulate(&self, case: usize, p: &Params, seed: u64) -> Result<SimCurve, DiagnoseError> {
+        if self.ctl.cancelled() {
+            return Err(DiagnoseError::Cancelled);
+        }
+        let spec = self.spec(case, p, seed)?;
+        let ctl = Control { cancel: self.ctl.cancel.clone(), progress: None };
+        let c = run_curve(&spec, &ctl)?;
+        self.count.fetch_add(1, Ordering::Relaxed);
+        Ok(c)
+    }
+
+    /// Runs a batch of (case, params, seed) jobs in parallel.
+    fn batch(&self, jobs: &[(usize, Params, u64)]) -> Result<Vec<SimCurve>, DiagnoseError> {
+        jobs.par_iter().map(|(c, p, s)| self.simulate(*c, p, *s)).collect()
+    }
+
+    /// Mean features over `seeds_per_eval` seeds for each (case, params).
+    fn eval(&self, points: &[(usize, Params)]) -> Result<Vec<(Features, SimCurve)>, DiagnoseError> {
+        let k = self.cfg.seeds_per_eval.max(1);
+        let jobs: Vec<(usize, Params, u64)> =
+            points.iter().flat_map(|&(c, p)| (0..k as u64).map(move |s| (c, p, self.cfg.seed + s))).collect();
+        let curves = self.batch(&jobs)?;
+        Ok(curves
+            .chunks(k)
+            .map(|ch| {
+                let mut f = Features::default();
+                for c in ch {
+                    let g = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
+                    for j in 0..7 {
+                        f.values[j] += g.values[j] / k as f64;
+                    }
+                }
+                (f, ch[0].clone())
+            })
+            .collect())
+    }
+}
+
+fn z_vec(sim: &Features, rec: &Features, sd: &[f64; 7]) -> [f64; 7] {
+    let mut z = [f64::NAN; 7];
+    for j in 0..7 {
+        z[j] = (sim.values[j] - rec.values[j]) / sd[j];
+    }
+    z
+}
+
+fn loss_of(z: &[f64; 7]) -> f64 {
+    z.iter().filter(|v| v.is_finite()).map(|v| v * v).sum()
+}
+
+fn count_of(z: &[f64; 7]) -> usize {
+    z.iter().filter(|v| v.is_finite()).count()
+}
+
+/// Golden-section minimisation on [a, b]; returns every evaluated (x, f).
+fn golden<F>(mut a: f64, mut b: f64, iters: usize, mut f: F) -> Result<Vec<(f64, f64)>, DiagnoseError>
+where
+    F: FnMut(f64) -> Result<f64, DiagnoseError>,
+{
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let mut evals = Vec::new();
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let mut fc = f(c)?;
+    let mut fd = f(d)?;
+    evals.push((c, fc));
+    evals.push((d, fd));
+    for _ in 0..iters {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c)?;
+            evals.push((c, fc));
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d)?;
+            evals.push((d, fd));
+        }
+    }
+    Ok(evals)
+}
+
+/// Best point and the range of x where the (profiled) loss is below min + 1, with linear
+/// interpolation to the crossing between evaluated neighbours.
+fn best_and_interval(mut pts: Vec<(f64, f64)>) -> (f64, f64, [f64; 2]) {
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12);
+    let (ib, &(xb, fb)) = pts.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).expect("points");
+    let thr = fb + 1.0;
+    let mut lo = xb;
+    let mut i = ib;
+    while i > 0 {
+        let (x0, f0) = pts[i - 1];
+        let (x1, f1) = pts[i];
+        if f0 > thr {
+            lo = x1 - (x1 - x0) * (thr - f1) / (f0 - f1).max(1e-12);
+            break;
+        }
+        lo = x0;
+        i -= 1;
+    }
+    let mut hi = xb;
+    let mut i = ib;
+    while i + 1 < pts.len() {
+        let (x0, f0) = pts[i];
+        let (x1, f1) = pts[i + 1];
+        if f1 > thr {
+            hi = x0 + (x1 - x0) * (thr - f0) / (f1 - f0).max(1e-12);
+            break;
+        }
+        hi = x1;
+        i += 1;
+    }
+    (xb, fb, [lo, hi])
+}
+
+/// Runs the diagnosis of direct shear recordings (one per normal stress, at least 2).
+pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Result<Diagnosis, DiagnoseError> {
+    let t0 = Instant::now();
+    if inputs.len() < 2 {
+        return Err(DiagnoseError::Input("need recordings at two normal stresses at least (one is held out)".into()));
+    }
+    let mut cases: Vec<CaseInput> = inputs.to_vec();
+    cases.sort_by(|a, b| a.recording.normal_stress_kpa.total_cmp(&b.recording.normal_stress_kpa));
+    let n = cases.len();
+    let holdout = cfg.holdout.unwrap_or(n.saturating_sub(2)).min(n - 1);
+    let fit_idx: Vec<usize> = (0..n).filter(|&i| i != holdout).collect();
+    let (_, width, split) = cfg.scenario.geometry()?;
+    let shear_mm = cases.iter().map(|c| c.recording.u_mm.last().copied().unwrap_or(0.0)).fold(f64::INFINITY, f64::min);
+    if shear_mm.is_nan() || shear_mm <= 0.05 {
+        return Err(DiagnoseError::Input(format!("recordings too short: last shear displacement {shear_mm} mm")));
+    }
+    let eng = Engine { cfg, cases, width, split, shear_mm, ctl, count: AtomicUsize::new(0) };
+    let cases = &eng.cases;
+    // Recording features on the common displacement range.
+    let rec: Vec<(Features, [f64; 7], SimCurve)> = cases
+        .iter()
+        .map(|c| {
+            let r = &c.recording;
+            let k = r.u_mm.iter().position(|&u| u > shear_mm + 1e-9).unwrap_or(r.u_mm.len());
+            let v: &[f64] = if r.v_mm.len() >= k { &r.v_mm[..k] } else { &[] };
+            let curve = SimCurve { u_mm: r.u_mm[..k].to_vec(), tau_kpa: r.tau_kpa[..k].to_vec(), v_mm: v.to_vec() };
+            (features(&curve.u_mm, &curve.tau_kpa, v), feature_sd(&curve.u_mm, &curve.tau_kpa, v), curve)
+        })
+        .collect();
+    let mut scale = [0.0; 7];
+    for j in 0..7 {
+        let vals: Vec<f64> = rec.iter().map(|r| r.0.values[j].abs()).filter(|v| v.is_finite()).collect();
+        scale[j] = if vals.is_empty() { 0.0 } else { vals.iter().sum::<f64>() / vals.len() as f64 };
+    }
+    let mu0 = cfg.scenario.model.material.contact.mu();
+    let p0 = Params {
+        mu: mu0,
+        cohesion_f0: 0.0,
+        rolling_mu_r: 0.0,
+        wall_friction: cfg.scenario.wall_friction,
+        speed_factor: 1.0,
+    };
+    let total_steps = 4.0;
+    ctl.report(0.0, "simulation scatter");
+    // 1. Simulation scatter at the scenario's μ: scatter_seeds perturbed packings per curve.
+    let ns = cfg.scatter_seeds.max(2) as u64;
+    let jobs: Vec<(usize, Params, u64)> =
+        (0..n).flat_map(|c| (0..ns).map(move |s| (c, p0, cfg.seed + 100 + s))).collect();
+    let scatter = eng.batch(&jobs)?;
+    let mut sd = vec![[0.0; 7]; n];
+    for c in 0..n {
+        let fs: Vec<Features> = scatter[c * ns as usize..(c + 1) * ns as usize]
+            .iter()
+            .map(|s| features(&s.u_mm, &s.tau_kpa, &s.v_mm))
+            .collect();
+        for j in 0..7 {
+            let vals: Vec<f64> = fs.iter().map(|f| f.values[j]).collect();
+            let m = vals.iter().sum::<f64>() / vals.len() as f64;
+            let var_sim = vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64;
+            let var_sim = var_sim / cfg.seeds_per_eval.max(1) as f64;
+            let tol = cfg.model_tolerance * scale[j];
+            let q = if FEATURE_UNITS[j] == "mm" { 0.01 } else { 0.3 };
+            sd[c][j] = (var_sim + rec[c].1[j].powi(2) + tol * tol + q * q / 12.0).sqrt();
+        }
+    }
+    let loss_cases = |idx: &[usize], p: Params| -> Result<LossOut, DiagnoseError> {
+        let pts: Vec<(usize, Params)> = idx.iter().map(|&c| (c, p)).collect();
+        let out = eng.eval(&pts)?;
+        let zs: Vec<[f64; 7]> = idx.iter().zip(&out).map(|(&c, (f, _))| z_vec(f, &rec[c].0, &sd[c])).collect();
+        Ok((zs.iter().map(loss_of).sum(), zs, out.into_iter().map(|o| o.1).collect()))
+    };
+    // 2. Base calibration of μ on the fitted curves.
+    ctl.report(1.0 / total_steps, "base calibration");
+    let evals = golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| {
+        Ok(loss_cases(&fit_idx, Params { mu, ..p0 })?.0)
+    })?;
+    let (mu_b, _, mu_int) = best_and_interval(evals);
+    let pb = Params { mu: mu_b, ..p0 };
+    let all: Vec<usize> = (0..n).collect();
+    let (_, zb_all, base_curves) = loss_cases(&all, pb)?;
+    let nfit: usize = fit_idx.iter().map(|&c| count_of(&zb_all[c])).sum();
+    let nho = count_of(&zb_all[holdout]);
+    let lb_fit: f64 = fit_idx.iter().map(|&c| loss_of(&zb_all[c])).sum();
+    let lb_ho = loss_of(&zb_all[holdout]);
+    // 3. Candidates: grid of magnitude × μ factor, then refine the magnitude.
+    ctl.report(2.0 / total_steps, "candidates");
+    let mut results: Vec<(CandidateResult, Params)> = Vec::new();
+    for &cand in &cfg.candidates {
+        let grid = cand.default_grid();
+        let pts: Vec<Params> = grid
+            .iter()
+            .flat_map(|&m| {
+                cfg.mu_factors.iter().map(move |&f| Params { mu: (mu_b * f).clamp(0.01, 2.0), ..pb }.with(cand, m))
+            })
+            .collect();
+        let jobs: Vec<(usize, Params)> = pts.iter().flat_map(|&p| fit_idx.iter().map(move |&c| (c, p))).collect();
+        let out = eng.eval(&jobs)?;
+        let nf = fit_idx.len();
+        let mut evals: Vec<(Params, f64)> = Vec::new();
+        for (k, p) in pts.iter().enumerate() {
+            let l: f64 =
+                (0..nf).map(|i| loss_of(&z_vec(&out[k * nf + i].0, &rec[fit_idx[i]].0, &sd[fit_idx[i]]))).sum();
+            evals.push((*p, l));
+        }
+        let mag = |p: &Params| match cand {
+            Candidate::Cohesion => p.cohesion_f0,
+            Candidate::RollingResistance => p.rolling_mu_r,
+            Candidate::WallFriction => p.wall_friction,
+        };
+        let (best_p, _) = *evals.iter().min_by(|a, b| a.1.total_cmp(&b.1)).expect("grid");
+        let gi = grid.iter().position(|&g| (g - mag(&best_p)).abs() < 1e-12).unwrap_or(0);
+        let lo = grid[gi.saturating_sub(1)];
+        let hi = grid[(gi + 1).min(grid.len() - 1)];
+        if cfg.refine_iters > 0 && hi > lo {
+            let (l_lo, l_hi) = (lo.ln(), hi.ln());
+            let ev = golden(l_lo, l_hi, cfg.refine_iters.saturating_sub(2), |x| {
+                Ok(loss_cases(&fit_idx, best_p.with(cand, x.exp()))?.0)
+            })?;
+            for (x, l) in ev {
+                evals.push((best_p.with(cand, x.exp()), l));
+            }
+        }
+        // Profile over μ: the best loss at each magnitude.
+        let mut prof: Vec<(f64, f64)> = Vec::new();
+        for (p, l) in &evals {
+            let m = mag(p);
+            match prof.iter_mut().find(|(x, _)| (x - m).abs() < 1e-12) {
+                Some(e) => e.1 = e.1.min(*l),
+                None => prof.push((m, *l)),
+            }
+        }
+        let (mbest, lfit, interval) = best_and_interval(prof);
+        let pc = *evals
+            .iter()
+            .filter(|(p, _)| (mag(p) - mbest).abs() < 1e-12)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(p, _)| p)
+            .expect("best");
+        let (lho, zho, _) = loss_cases(&[holdout], pc)?;
+        // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
+        // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
+        let pairs: Vec<(f64, f64)> = zb_all[holdout]
+            .iter()
+            .zip(&zho[0])
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .map(|(a, b)| (*a, *b))
+            .collect();
+        let md: f64 = pairs.iter().map(|(a, b)| a * a - b * b).sum();
+        let se = 2.0 * pairs.iter().map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let ln_n = (nfit.max(1) as f64).ln();
+        let bic = [lb_fit + ln_n, lfit + 2.0 * ln_n];
+        let (pname, unit) = cand.parameter();
+        results.push((
+            CandidateResult {
+                name: cand.name().into(),
+                parameter: pname.into(),
+                unit: unit.into(),
+                value: mbest,
+                interval,
+                mu: pc.mu,
+                at_grid_edge: (mbest - grid[0]).abs() < 1e-12 || (mbest - grid[grid.len() - 1]).abs() < 1e-12,
+                fitted_loss: lfit,
+                heldout_loss: lho,
+                heldout_improvement: md,
+                heldout_se: se,
+                bic,
+                accepted: false,
+            },
+            pc,
+        ));
+    }
+    results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
+    let mut missing = "none".to_string();
+    let mut pfinal = pb;
+    let mut fitted = vec![FittedParameter { name: "mu".into(), value: mu_b, interval: mu_int, unit: "-".into() }];
+    if let Some((r, p)) = results.first_mut() {
+        let pass = r.heldout_improvement > 2.0 * r.heldout_se && r.heldout_improvement > 0.0 && r.bic[1] < r.bic[0];
+        if pass {
+            r.accepted = true;
+            missing = r.name.clone();
+            pfinal = *p;
+            fitted = vec![
+                FittedParameter { name: "mu".into(), value: p.mu, interval: [f64::NAN, f64::NAN], unit: "-".into() },
+                FittedParameter {
+                    name: r.parameter.clone(),
+                    value: r.value,
+                    interval: r.interval,
+                    unit: r.unit.clone(),
+                },
+            ];
+        }
+    }
+    // 4. Rate check.
+    ctl.report(3.0 / total_steps, "rate check");
+    let mut rate = None;
+    if cfg.rate_check {
+        let jobs: Vec<(usize, Params, u64)> =
+            (0..n).map(|c| (c, Params { speed_factor: 0.5, ..pb }, cfg.seed)).collect();
+        let slow = eng.batch(&jobs)?;
+        let mut worst: f64 = 0.0;
+        for c in 0..n {
+            let f1 = features(&base_curves[c].u_mm, &base_curves[c].tau_kpa, &base_curves[c].v_mm);
+            let f2 = features(&slow[c].u_mm, &slow[c].tau_kpa, &slow[c].v_mm);
+            for j in 0..7 {
+                let s = sd[c][j] * std::f64::consts::SQRT_2;
+                let ch = ((f2.values[j] - f1.values[j]) / s).abs();
+                if ch.is_finite() {
+                    worst = worst.max(ch);
+                }
+            }
+        }
+        rate = Some(RateCheck { max_change_sd: worst, sensitive: worst > 2.0 });
+    }
+    let worst_base_fit =
+        fit_idx.iter().flat_map(|&c| zb_all[c].iter()).filter(|v| v.is_finite()).fold(0.0f64, |a, v| a.max(v.abs()));
+    if missing == "none" && worst_base_fit > 3.0 && rate.map(|r| r.sensitive).unwrap_or(false) {
+        missing = "rate".into();
+    }
+    // 5. Final residuals.
+    let (_, zf_all, final_curves) =
+        if pfinal == pb { (0.0, zb_all.clone(), base_curves.clone()) } else { loss_cases(&all, pfinal)? };
+    let residuals = |zs: &[[f64; 7]], curves: &[SimCurve]| -> Vec<RegionResidual> {
+        let mut out = Vec::new();
+        for c in 0..n {
+            let f = features(&curves[c].u_mm, &curves[c].tau_kpa, &curves[c].v_mm);
+            let _ = f;
+            for j in 0..7 {
+                let r = rec[c].0.values[j];
+                let z = zs[c][j];
+                let diff = z * sd[c][j];
+                out.push(RegionResidual {
+                    curve: cases[c].recording.name.clone(),
+                    normal_stress_kpa: cases[c].recording.normal_stress_kpa,
+                    fitted: c != holdout,
+                    region: FEATURE_NAMES[j].into(),
+                    unit: FEATURE_UNITS[j].into(),
+                    recording: r,
+                    simulation: r + diff,
+                    difference: diff,
+                    sd: sd[c][j],
+                    z,
+                });
+            }
+        }
+        out
+    };
+    let residuals_before = residuals(&zb_all, &base_curves);
+    let residuals_after = residuals(&zf_all, &final_curves);
+    let mut mismatch = Vec::new();
+    for j in 0..7 {
+        let rows: Vec<(f64, f64, f64)> = (0..n)
+            .map(|c| (cases[c].recording.normal_stress_kpa, zb_all[c][j] * sd[c][j], zb_all[c][j]))
+            .filter(|r| r.2.is_finite())
+            .collect();
+        if rows.iter().any(|r| r.2.abs() > 2.0) {
+            let (a, b) =
+                (rows.first().map(|r| r.1.abs()).unwrap_or(0.0), rows.last().map(|r| r.1.abs()).unwrap_or(0.0));
+            let trend = if b > 2.0 * a {
+                "grows with normal stress"
+            } else if a > 2.0 * b {
+                "shrinks with normal stress"
+            } else {
+                "roughly constant"
+            };
+            mismatch.push(Mismatch {
+                region: FEATURE_NAMES[j].into(),
+                unit: FEATURE_UNITS[j].into(),
+                by_normal_stress: rows,
+                trend: trend.into(),
+            });
+        }
+    }
+    // 6. Rig notes: an intercept shared by the base simulation of the same rig is the rig's.
+    let sig: Vec<f64> = cases.iter().map(|c| c.recording.normal_stress_kpa).collect();
+    let peaks_rec: Vec<f64> = rec.iter().map(|r| r.0.values[1]).collect();
+    let peaks_sim: Vec<f64> = base_curves.iter().map(|c| features(&c.u_mm, &c.tau_kpa, &c.v_mm).values[1]).collect();
+    let c_rec = rodbox_theory::linear_fit(&sig, &peaks_rec).map(|f| f.intercept).unwrap_or(f64::NAN);
+    let c_sim = rodbox_theory::linear_fit(&sig, &peaks_sim).map(|f| f.intercept).unwrap_or(f64::NAN);
+    let mut rig_notes = Vec::new();
+    let mean_peak = peaks_rec.iter().sum::<f64>() / n as f64;
+    if c_rec > 0.05 * mean_peak && c_sim > 0.3 * c_rec {
+        rig_notes.push(format!(
+            "the peaks' Mohr-Coulomb intercept of the recording, {c_rec:.1} kPa, appears in the base simulation of the \
+             same rig too ({c_sim:.1} kPa, no particle cohesion): that share is the rig's (e.g. wedging of rods at the \
+             split edges), not the particles'; only the excess {:.1} kPa could be cohesion",
+            c_rec - c_sim
+        ));
+    }
+    let pu_bad = zf_all.iter().filter(|z| z[2].abs() > 3.0).count();
+    if pu_bad * 2 >= n {
+        rig_notes.push(format!(
+            "the peak displacement misses by more than 3 sd on {pu_bad} of {n} curves in the final model: where the peak \
+             occurs is set by the rig (gap between the halves, shape of the split edges, platen freedom) more than by \
+             contact physics; check the rig description against the recording's"
+        ));
+    }
+    let not_modelled = ["hertz_contact", "end_friction", "size_dispersion"]
+        .iter()
+        .map(|s| NotModelled { name: (*s).into(), reason: "not modelled in the engine yet: not tested".into() })
+        .collect();
+    let errors = Errors {
+        fitted_before: lb_fit,
+        fitted_after: fit_idx.iter().map(|&c| loss_of(&zf_all[c])).sum(),
+        heldout_before: lb_ho,
+        heldout_after: loss_of(&zf_all[holdout]),
+        n_fitted: nfit,
+        n_heldout: nho,
+    };
+    let curves = (0..n)
+        .map(|c| CurveSet {
+            name: cases[c].recording.name.clone(),
+            normal_stress_kpa: cases[c].recording.normal_stress_kpa,
+            recording: rec[c].2.clone(),
+            base: base_curves[c].clone(),
+            improved: final_curves[c].clone(),
+        })
+        .collect();
+    ctl.report(1.0, "done");
+    Ok(Diagnosis {
+        recordings: cases.iter().map(|c| c.recording.name.clone()).collect(),
+        normal_stresses_kpa: sig,
+        heldout: vec![cases[holdout].recording.name.clone()],
+        base_mu: FittedParameter { name: "mu".into(), value: mu_b, interval: mu_int, unit: "-".into() },
+        mismatch,
+        residuals_before,
+        residuals_after,
+        candidates: results.into_iter().map(|r| r.0).collect(),
+        not_modelled,
+        rate,
+        intercept_kpa: [c_rec, c_sim],
+        rig_notes,
+        missing_physics: missing,
+        fitted,
+        errors,
+        simulations: eng.count.load(Ordering::Relaxed),
+        wall_s: t0.elapsed().as_secs_f64(),
+        curves,
+    })
+}

@@ -1,0 +1,139 @@
+//! Region features of a direct shear curve and their noise.
+//!
+//! With `L` the last shear displacement of the curve (6 mm for the paper) the regions are:
+//!
+//! | feature | definition | unit |
+//! |---|---|---|
+//! | `initial_slope` | least-squares slope of τ − τ(0) over u ∈ [0, s0], s0 = min(0.2 mm, L/10) (the secant, made robust to noise) | kPa/mm |
+//! | `peak` | largest value of the 5-sample running mean of τ | kPa |
+//! | `peak_displacement` | u at that peak | mm |
+//! | `softening` | peak − mean τ over [L/4, L/2] (1.5–3 mm for L = 6 mm) | kPa |
+//! | `residual` | mean τ over the last third [2L/3, L] | kPa |
+//! | `max_dilation` | largest 5-sample running mean of the platen rise | mm |
+//! | `end_dilation` | mean platen rise over the last 5 % of L | mm |
+//!
+//! The noise of a recording is the robust (MAD) scatter of each signal about its 5-sample running
+//! mean; each feature's standard deviation follows from it by the number of samples it averages.
+
+use serde::{Deserialize, Serialize};
+
+/// Names of the features, in the order of [`Features::values`].
+pub const FEATURE_NAMES: [&str; 7] =
+    ["initial_slope", "peak", "peak_displacement", "softening", "residual", "max_dilation", "end_dilation"];
+
+/// Units of the features, in the same order.
+pub const FEATURE_UNITS: [&str; 7] = ["kPa/mm", "kPa", "mm", "kPa", "kPa", "mm", "mm"];
+
+/// The region features of one curve (see the module docs); NaN where not defined (no dilation column).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Features {
+    /// Values in the order of [`FEATURE_NAMES`].
+    pub values: [f64; 7],
+}
+
+/// Running mean over a centred window of `w` samples (shrunk at the ends).
+pub fn running_mean(x: &[f64], w: usize) -> Vec<f64> {
+    let h = w / 2;
+    (0..x.len())
+        .map(|i| {
+            let a = i.saturating_sub(h);
+            let b = (i + h + 1).min(x.len());
+            x[a..b].iter().sum::<f64>() / (b - a) as f64
+        })
+        .collect()
+}
+
+fn mean_where(u: &[f64], x: &[f64], lo: f64, hi: f64) -> (f64, usize) {
+    let sel: Vec<f64> =
+        u.iter().zip(x).filter(|(&ui, _)| ui >= lo - 1e-9 && ui <= hi + 1e-9).map(|(_, &v)| v).collect();
+    if sel.is_empty() {
+        (f64::NAN, 0)
+    } else {
+        (sel.iter().sum::<f64>() / sel.len() as f64, sel.len())
+    }
+}
+
+/// Robust scatter (standard deviation) of a signal about its 5-sample running mean.
+pub fn noise_sd(x: &[f64]) -> f64 {
+    if x.len() < 6 {
+        return 0.0;
+    }
+    let m = running_mean(x, 5);
+    let mut d: Vec<f64> = x.iter().zip(&m).map(|(a, b)| (a - b).abs()).collect();
+    d.sort_by(|a, b| a.total_cmp(b));
+    let mad = d[d.len() / 2];
+    // MAD -> sd for a Gaussian, and the running mean removes 1/5 of the variance of the sample.
+    1.4826 * mad / (0.8f64).sqrt()
+}
+
+fn s0(l: f64) -> f64 {
+    (0.2f64).min(l / 10.0)
+}
+
+/// Features of one curve: u (mm), τ (kPa), v (mm, may be empty).
+pub fn features(u: &[f64], tau: &[f64], v: &[f64]) -> Features {
+    let n = u.len().min(tau.len());
+    let (u, tau) = (&u[..n], &tau[..n]);
+    let l = u.last().copied().unwrap_or(0.0);
+    let s0 = s0(l);
+    let tau0 = tau.first().copied().unwrap_or(0.0);
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for i in 0..n {
+        if u[i] <= s0 + 1e-9 {
+            sxy += u[i] * (tau[i] - tau0);
+            sxx += u[i] * u[i];
+        }
+    }
+    let slope = if sxx > 0.0 { sxy / sxx } else { f64::NAN };
+    let sm = running_mean(tau, 5);
+    let (mut ip, mut peak) = (0, f64::NEG_INFINITY);
+    for (i, &t) in sm.iter().enumerate() {
+        if t > peak {
+            peak = t;
+            ip = i;
+        }
+    }
+    let (soft_mean, _) = mean_where(u, tau, 0.25 * l, 0.5 * l);
+    let (resid, _) = mean_where(u, tau, 2.0 * l / 3.0, l);
+    let (maxd, endd) = if v.len() >= n && n > 0 {
+        let vm = running_mean(&v[..n], 5);
+        let maxd = vm.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (maxd, mean_where(u, &v[..n], 0.95 * l, l).0)
+    } else {
+        (f64::NAN, f64::NAN)
+    };
+    Features { values: [slope, peak, u.get(ip).copied().unwrap_or(f64::NAN), peak - soft_mean, resid, maxd, endd] }
+}
+
+/// Standard deviations of the features of a noisy recording, from its own scatter.
+pub fn feature_sd(u: &[f64], tau: &[f64], v: &[f64]) -> [f64; 7] {
+    let n = u.len().min(tau.len());
+    let (u, tau) = (&u[..n], &tau[..n]);
+    let l = u.last().copied().unwrap_or(0.0);
+    let st = noise_sd(tau);
+    let sv = if v.len() >= n { noise_sd(&v[..n]) } else { f64::NAN };
+    let s0 = s0(l);
+    let count = |lo: f64, hi: f64| u.iter().filter(|&&x| x >= lo - 1e-9 && x <= hi + 1e-9).count().max(1) as f64;
+    let n0 = count(0.0, s0);
+    let slope_sd = st * (12.0 / n0).sqrt() / s0.max(1e-9);
+    let peak_sd = st / 5f64.sqrt();
+    // Peak location: half the width of the plateau within 2 sd of the peak.
+    let sm = running_mean(tau, 5);
+    let f = features(u, tau, v);
+    let ip = u.iter().position(|&x| x == f.values[2]).unwrap_or(0);
+    let thr = f.values[1] - 2.0 * peak_sd;
+    let (mut a, mut b) = (ip, ip);
+    while a > 0 && sm[a - 1] >= thr {
+        a -= 1;
+    }
+    while b + 1 < n && sm[b + 1] >= thr {
+        b += 1;
+    }
+    let du = if n > 1 { (l / (n - 1) as f64).max(1e-6) } else { 0.01 };
+    let pu_sd = (0.5 * (u[b] - u[a])).max(du);
+    let soft_sd = (peak_sd * peak_sd + st * st / count(0.25 * l, 0.5 * l)).sqrt();
+    let res_sd = st / count(2.0 * l / 3.0, l).sqrt();
+    let maxd_sd = sv / 5f64.sqrt();
+    let endd_sd = sv / count(0.95 * l, l).sqrt();
+    [slope_sd, peak_sd, pu_sd, soft_sd, res_sd, maxd_sd, endd_sd]
+}

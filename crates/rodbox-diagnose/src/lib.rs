@@ -1,0 +1,105 @@
+//! # rodbox-diagnose
+//!
+//! Where does a simulation of a direct shear test differ from a recording of the same test, which
+//! physical effect is missing from the model, and does adding it make the model better on data it
+//! was not fitted to?
+//!
+//! ## Method
+//! 1. **Read** the recordings ([`recording`]): CSV with unit-tagged headers (m/mm, Pa/kPa),
+//!    overrides `quantity=HEADER`, normal stress given or from the file name `sigma_<Pa>.csv`.
+//! 2. **Features** per curve ([`features`]): initial slope, peak and its displacement, post-peak
+//!    softening, residual, largest and final dilation. Each is compared through a standardised
+//!    residual `z = (sim − rec) / sd`, `sd² = sd_sim² + sd_rec² + (tol·scale)² + q²/12`: `sd_sim` from
+//!    `scatter_seeds` simulations on packings jittered by `jitter_d` rod diameters (the failure of a
+//!    crystal is chaotic), `sd_rec` from the recording's own scatter about its running mean, a
+//!    model-form tolerance `tol` (2 % of the feature's mean magnitude) and the quantisation `q`.
+//! 3. **Base calibration**: μ by golden-section search on `mu_range`, loss = Σ z² over the fitted
+//!    curves; one normal stress (default the second highest) is held out. The interval is the range
+//!    of evaluated μ where the loss is below its minimum + 1.
+//! 4. **Candidates** the engine models ([`Candidate`]): cohesion (constant pull-off f0), rolling
+//!    resistance (μ_r), wall friction; each fitted on a grid of plausible magnitudes × factors on μ
+//!    (μ refitted jointly), the best magnitude refined by golden section in log space, the interval
+//!    from the profile loss < min + 1. Candidates are ranked by the fitted loss; the best is accepted
+//!    only if the **held-out** loss improves by more than two standard errors **and** BIC
+//!    (χ² + k ln n) improves (ΔL = Σ z²_base − z²_cand over the held-out regions; SE = 2·sqrt(Σ
+//!    (z_base − z_cand)²), the change of ΔL under a 1-sd change of the data); otherwise `missing_physics = "none"`. The loading rate is diagnosed
+//!    by rerunning the base model at half speed (not fitted): `rate` is named only when nothing else
+//!    is accepted, the base fit misses by > 3 sd and the features move by > 2 sd with the rate.
+//!    Hertz contact, end friction and size dispersion are not modelled yet and are listed as such.
+//! 5. **Rig**: an intercept of the peaks' Mohr-Coulomb line that the base simulation of the same rig
+//!    also shows is attributed to the rig (e.g. wedging at the split edges), not to cohesion; a
+//!    peak position that stays wrong is reported as a likely rig-description mismatch.
+//! 6. **Report** ([`Diagnosis`]): JSON, Markdown, SVG overlays of recording, base and final model.
+//!
+//! [`prove::prove`] checks the whole chain on synthetic recordings with a concealed effect.
+
+pub mod diagnose;
+pub mod features;
+pub mod prove;
+pub mod recording;
+mod report;
+
+pub use diagnose::{diagnose, Candidate, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis, Params};
+pub use features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS};
+pub use prove::{prove, Hidden, ProveConfig, ProveReport};
+pub use recording::{normal_stress_from_name, parse_recording, Recording, RecordingError};
+
+use std::path::{Path, PathBuf};
+
+/// Errors of [`diagnose_files`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FilesError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A recording is unreadable.
+    #[error(transparent)]
+    Recording(#[from] RecordingError),
+    /// A packing or scenario file is unreadable.
+    #[error("{0}")]
+    Parse(String),
+    /// The diagnosis failed.
+    #[error(transparent)]
+    Diagnose(#[from] DiagnoseError),
+}
+
+fn read(p: &Path) -> Result<String, FilesError> {
+    std::fs::read_to_string(p).map_err(|e| FilesError::Io { path: p.display().to_string(), source: e })
+}
+
+/// What the CLI (`rodbox diagnose`) calls: reads the recordings (and, for each, an optional
+/// packing CSV `x_m,y_m,radius_m`, e.g. the settled positions), diagnoses and writes the report
+/// into `out`. `normal_stress_kpa` applies to every recording (None: from the file names);
+/// `columns` are `quantity=HEADER` overrides.
+pub fn diagnose_files(
+    cfg: &DiagnoseConfig,
+    recordings: &[PathBuf],
+    packings: &[Option<PathBuf>],
+    normal_stress_kpa: Option<f64>,
+    columns: &[String],
+    out: &Path,
+    ctl: &rodbox_scenarios::Control,
+) -> Result<Diagnosis, FilesError> {
+    let mut inputs = Vec::new();
+    for (i, p) in recordings.iter().enumerate() {
+        let name = p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let recording = parse_recording(&read(p)?, &name, normal_stress_kpa, columns)?;
+        let packing = match packings.get(i).cloned().flatten() {
+            Some(pp) => Some(
+                rodbox_packing::parse_csv(&read(&pp)?)
+                    .map_err(|e| FilesError::Parse(format!("{}: {e}", pp.display())))?,
+            ),
+            None => None,
+        };
+        inputs.push(CaseInput { recording, packing });
+    }
+    let d = diagnose(cfg, &inputs, ctl)?;
+    d.write(out).map_err(|e| FilesError::Io { path: out.display().to_string(), source: e })?;
+    Ok(d)
+}

@@ -1,0 +1,264 @@
+//! `prove`: synthetic recordings with one concealed effect (or none), diagnosed blind.
+//!
+//! Each case draws its hidden effect (cohesion f0 in [3, 10] N, rolling resistance μ_r in
+//! [0.05, 0.3], or nothing) and generates one recording per normal stress with a different packing
+//! perturbation seed and a different time step (safety factor `gen_dt_safety`) than the diagnosis
+//! uses, then adds lab-like noise: Gaussian, sd 1 % of the causal 5-sample running mean of |x|,
+//! per column, then quantisation to 0.01 mm and 0.3 kPa. The recordings go through the CSV reader
+//! (as text) and are diagnosed without the answer.
+
+use crate::diagnose::{
+    diagnose, perturbed_spec, run_curve, CaseInput, DiagnoseConfig, DiagnoseError, Params, Rig, SimCurve,
+};
+use crate::recording::parse_recording;
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use rodbox_scenarios::Control;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// What a prove case hides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hidden {
+    /// Nothing (null case).
+    None,
+    /// Cohesion f0 drawn in [3, 10] N.
+    Cohesion,
+    /// Rolling resistance μ_r drawn in [0.05, 0.3].
+    RollingResistance,
+}
+
+impl Hidden {
+    /// The name `missing_physics` should give.
+    pub fn name(self) -> &'static str {
+        match self {
+            Hidden::None => "none",
+            Hidden::Cohesion => "cohesion",
+            Hidden::RollingResistance => "rolling_resistance",
+        }
+    }
+}
+
+/// Settings of `prove`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ProveConfig {
+    /// The diagnosis settings (its scenario is also the generator's rig and base model).
+    pub diagnose: DiagnoseConfig,
+    /// Normal stresses (kPa).
+    pub normal_stresses_kpa: Vec<f64>,
+    /// Shear displacement of the recordings (mm).
+    pub shear_mm: f64,
+    /// Kinds of the cases, in order; magnitudes are drawn at random.
+    pub cases: Vec<Hidden>,
+    /// Seed of the draws and the noise.
+    pub seed: u64,
+    /// Packing-perturbation seed offset of the generator (differs from the diagnosis').
+    pub gen_seed: u64,
+    /// Time-step safety factor of the generator (the diagnosis uses the scenario's).
+    pub gen_dt_safety: f64,
+}
+
+impl Default for ProveConfig {
+    fn default() -> Self {
+        Self {
+            diagnose: DiagnoseConfig::default(),
+            normal_stresses_kpa: vec![27.24, 54.48, 108.96, 217.93],
+            shear_mm: 6.0,
+            cases: vec![
+                Hidden::Cohesion,
+                Hidden::RollingResistance,
+                Hidden::None,
+                Hidden::Cohesion,
+                Hidden::RollingResistance,
+                Hidden::None,
+            ],
+            seed: 7,
+            gen_seed: 1000,
+            gen_dt_safety: 0.4,
+        }
+    }
+}
+
+/// One case of the proof.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProveCase {
+    /// Hidden effect.
+    pub truth: String,
+    /// Its magnitude (None for a null case).
+    pub true_value: Option<f64>,
+    /// What the diagnosis named.
+    pub named: String,
+    /// The magnitude it recovered (when it named an effect).
+    pub recovered: Option<f64>,
+    /// Its interval.
+    pub interval: Option<[f64; 2]>,
+    /// Whether the true magnitude lies in the interval (when both exist and the effect is right).
+    pub within_interval: Option<bool>,
+    /// Held-out loss before / after.
+    pub heldout: [f64; 2],
+}
+
+/// The proof's report.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ProveReport {
+    /// The cases.
+    pub cases: Vec<ProveCase>,
+    /// Labels of the confusion matrix (rows: truth, columns: named).
+    pub labels: Vec<String>,
+    /// Confusion matrix counts.
+    pub confusion: Vec<Vec<usize>>,
+    /// Fraction of cases named right.
+    pub accuracy: f64,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// The diagnoses, in case order (not serialised; for reports).
+    #[serde(skip)]
+    pub diagnoses: Vec<crate::Diagnosis>,
+}
+
+/// Adds the recording noise of the issue (and of the LAMMPS example) to one column.
+pub fn add_noise(x: &[f64], quantum: f64, rng: &mut Pcg64) -> Vec<f64> {
+    let mut out = Vec::with_capacity(x.len());
+    for i in 0..x.len() {
+        let a = i.saturating_sub(4);
+        let amp = x[a..=i].iter().map(|v| v.abs()).sum::<f64>() / (i + 1 - a) as f64;
+        // Box-Muller.
+        let (u1, u2): (f64, f64) = (rng.gen::<f64>().max(1e-300), rng.gen());
+        let g = (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+        let v = x[i] + 0.01 * amp * g;
+        out.push((v / quantum).round() * quantum);
+    }
+    out
+}
+
+fn to_csv(c: &SimCurve) -> String {
+    let mut s = String::from("shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm\n");
+    for i in 0..c.u_mm.len() {
+        s.push_str(&format!("{:.2},{:.1},{:.2}\n", c.u_mm[i], c.tau_kpa[i], c.v_mm[i]));
+    }
+    s
+}
+
+/// Runs the proof.
+pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseError> {
+    let t0 = Instant::now();
+    let mut rng = Pcg64::seed_from_u64(cfg.seed);
+    let scen = &cfg.diagnose.scenario;
+    let (disks, width, split) = scen.geometry()?;
+    let rig = Rig { width, split, shear_mm: cfg.shear_mm };
+    let mu = scen.model.material.contact.mu();
+    let labels =
+        vec!["none".to_string(), "cohesion".into(), "rolling_resistance".into(), "wall_friction".into(), "rate".into()];
+    let mut confusion = vec![vec![0; labels.len()]; labels.len()];
+    let mut cases = Vec::new();
+    let mut diagnoses = Vec::new();
+    for (k, &hidden) in cfg.cases.iter().enumerate() {
+        let mut p =
+            Params { mu, cohesion_f0: 0.0, rolling_mu_r: 0.0, wall_friction: scen.wall_friction, speed_factor: 1.0 };
+        let truth = match hidden {
+            Hidden::None => None,
+            Hidden::Cohesion => {
+                p.cohesion_f0 = rng.gen_range(3.0..10.0);
+                Some(p.cohesion_f0)
+            }
+            Hidden::RollingResistance => {
+                p.rolling_mu_r = rng.gen_range(0.05..0.3);
+                Some(p.rolling_mu_r)
+            }
+        };
+        let sub = Control { cancel: ctl.cancel.clone(), progress: None };
+        let curves: Vec<SimCurve> = cfg
+            .normal_stresses_kpa
+            .par_iter()
+            .enumerate()
+            .map(|(i, &sg)| {
+                let spec = perturbed_spec(
+                    scen,
+                    &disks,
+                    rig,
+                    sg,
+                    &p,
+                    cfg.gen_seed + 17 * k as u64 + i as u64,
+                    cfg.diagnose.jitter_d,
+                    Some(cfg.gen_dt_safety),
+                );
+                run_curve(&spec, &sub)
+            })
+            .collect::<Result<_, _>>()?;
+        let mut inputs = Vec::new();
+        for (c, &sg) in curves.iter().zip(&cfg.normal_stresses_kpa) {
+            let noisy = SimCurve {
+                u_mm: add_noise(&c.u_mm, 0.01, &mut rng),
+                tau_kpa: add_noise(&c.tau_kpa, 0.3, &mut rng),
+                v_mm: add_noise(&c.v_mm, 0.01, &mut rng),
+            };
+            let mut noisy = noisy;
+            noisy.u_mm[0] = 0.0;
+            noisy.v_mm[0] = 0.0;
+            let name = format!("sigma_{:.0}.csv", sg * 1e3);
+            let rec =
+                parse_recording(&to_csv(&noisy), &name, None, &[]).map_err(|e| DiagnoseError::Input(e.to_string()))?;
+            inputs.push(CaseInput { recording: rec, packing: None });
+        }
+        ctl.report(k as f64 / cfg.cases.len() as f64, &format!("prove case {}", k + 1));
+        let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
+        let named = d.missing_physics.clone();
+        let acc = d.candidates.iter().find(|c| c.accepted);
+        let within = match (truth, acc) {
+            (Some(t), Some(c)) if c.name == hidden.name() => Some(t >= c.interval[0] && t <= c.interval[1]),
+            _ => None,
+        };
+        let ri = labels.iter().position(|l| l == hidden.name()).unwrap_or(0);
+        let ci = labels.iter().position(|l| *l == named).unwrap_or(0);
+        confusion[ri][ci] += 1;
+        cases.push(ProveCase {
+            truth: hidden.name().into(),
+            true_value: truth,
+            named,
+            recovered: acc.map(|c| c.value),
+            interval: acc.map(|c| c.interval),
+            within_interval: within,
+            heldout: [d.errors.heldout_before, d.errors.heldout_after],
+        });
+        diagnoses.push(d);
+    }
+    let right = cases.iter().filter(|c| c.truth == c.named).count();
+    ctl.report(1.0, "done");
+    Ok(ProveReport {
+        accuracy: right as f64 / cases.len().max(1) as f64,
+        cases,
+        labels,
+        confusion,
+        wall_s: t0.elapsed().as_secs_f64(),
+        diagnoses,
+    })
+}
+
+impl ProveReport {
+    /// Markdown: confusion matrix and recovered-vs-true table.
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!("# rodbox prove\n\n{} cases, accuracy {:.0} %, {:.0} s.\n\n## Confusion matrix (rows: truth, columns: named)\n\n| truth \\ named | {} |\n|---|{}\n", self.cases.len(), 100.0 * self.accuracy, self.wall_s, self.labels.join(" | "), "---|".repeat(self.labels.len()));
+        for (l, row) in self.labels.iter().zip(&self.confusion) {
+            let cells: Vec<String> = row.iter().map(|c| c.to_string()).collect();
+            s.push_str(&format!("| {l} | {} |\n", cells.join(" | ")));
+        }
+        s.push_str("\n## Recovered vs true\n\n| truth | true value | named | recovered | interval | within | held-out loss before → after |\n|---|---|---|---|---|---|---|\n");
+        let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into());
+        for c in &self.cases {
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} | {:.1} → {:.1} |\n",
+                c.truth,
+                f(c.true_value),
+                c.named,
+                f(c.recovered),
+                c.interval.map(|i| format!("[{:.3}, {:.3}]", i[0], i[1])).unwrap_or_else(|| "—".into()),
+                c.within_interval.map(|w| w.to_string()).unwrap_or_else(|| "—".into()),
+                c.heldout[0],
+                c.heldout[1]
+            ));
+        }
+        s
+    }
+}

@@ -1,0 +1,152 @@
+//! Markdown, JSON and SVG output of a [`Diagnosis`].
+
+use crate::diagnose::{Diagnosis, RegionResidual};
+use rodbox_plot::{Chart, Series};
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn table(out: &mut String, rows: &[RegionResidual]) {
+    out.push_str("| curve | σ_n (kPa) | set | region | recording | simulation | difference | sd | z |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "| {} | {:.2} | {} | {} ({}) | {:.3} | {:.3} | {:+.3} | {:.3} | {:+.2} |",
+            r.curve,
+            r.normal_stress_kpa,
+            if r.fitted { "fit" } else { "held out" },
+            r.region,
+            r.unit,
+            r.recording,
+            r.simulation,
+            r.difference,
+            r.sd,
+            r.z
+        );
+    }
+}
+
+impl Diagnosis {
+    /// A human-readable report.
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::from("# rodbox diagnosis\n\n");
+        let _ = writeln!(s, "**missing physics: `{}`**\n", self.missing_physics);
+        let _ = writeln!(
+            s,
+            "Recordings: {} (held out: {}). {} simulations, {:.0} s.\n",
+            self.recordings.join(", "),
+            self.heldout.join(", "),
+            self.simulations,
+            self.wall_s
+        );
+        let _ = writeln!(
+            s,
+            "Base calibration: μ = {:.3} (loss < min + 1 over [{:.3}, {:.3}]).\n",
+            self.base_mu.value, self.base_mu.interval[0], self.base_mu.interval[1]
+        );
+        s.push_str("## Final parameters\n\n| parameter | value | interval | unit |\n|---|---|---|---|\n");
+        for p in &self.fitted {
+            let _ = writeln!(
+                s,
+                "| {} | {:.4} | [{:.4}, {:.4}] | {} |",
+                p.name, p.value, p.interval[0], p.interval[1], p.unit
+            );
+        }
+        let e = &self.errors;
+        let _ = writeln!(
+            s,
+            "\n## Errors (sum of squared standardised residuals)\n\n| set | n | before | after |\n|---|---|---|---|\n| fitted | {} | {:.1} | {:.1} |\n| held out | {} | {:.1} | {:.1} |\n",
+            e.n_fitted, e.fitted_before, e.fitted_after, e.n_heldout, e.heldout_before, e.heldout_after
+        );
+        s.push_str("## Where the base model misses (|z| > 2)\n\n");
+        if self.mismatch.is_empty() {
+            s.push_str("Nowhere.\n\n");
+        }
+        for m in &self.mismatch {
+            let parts: Vec<String> = m
+                .by_normal_stress
+                .iter()
+                .map(|(sg, d, z)| format!("{sg:.1} kPa: {d:+.3} {} (z {z:+.1})", m.unit))
+                .collect();
+            let _ = writeln!(s, "* **{}**, {}: {}", m.region, m.trend, parts.join("; "));
+        }
+        s.push_str("\n## Candidates (ranked by fitted-set loss)\n\n| candidate | value | interval | μ | fitted loss | held-out loss | held-out gain ± se | BIC base → cand | accepted |\n|---|---|---|---|---|---|---|---|---|\n");
+        for c in &self.candidates {
+            let _ = writeln!(
+                s,
+                "| {} ({}) | {:.4}{} | [{:.4}, {:.4}] | {:.3} | {:.1} | {:.1} | {:.2} ± {:.2} | {:.1} → {:.1} | {} |",
+                c.name,
+                c.parameter,
+                c.value,
+                if c.at_grid_edge { " (grid edge)" } else { "" },
+                c.interval[0],
+                c.interval[1],
+                c.mu,
+                c.fitted_loss,
+                c.heldout_loss,
+                c.heldout_improvement,
+                c.heldout_se,
+                c.bic[0],
+                c.bic[1],
+                if c.accepted { "yes" } else { "no" }
+            );
+        }
+        for nm in &self.not_modelled {
+            let _ = writeln!(s, "| {} | — | — | — | — | — | — | — | {} |", nm.name, nm.reason);
+        }
+        if let Some(r) = &self.rate {
+            let _ = writeln!(
+                s,
+                "\nRate check (half shear speed): largest feature change {:.1} sd, {}.",
+                r.max_change_sd,
+                if r.sensitive { "the rate is implicated" } else { "not rate sensitive" }
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\nPeak Mohr-Coulomb intercept: recording {:.1} kPa, base simulation of the same rig {:.1} kPa.\n",
+            self.intercept_kpa[0], self.intercept_kpa[1]
+        );
+        if !self.rig_notes.is_empty() {
+            s.push_str("## Rig\n\n");
+            for n in &self.rig_notes {
+                let _ = writeln!(s, "* {n}");
+            }
+            s.push('\n');
+        }
+        s.push_str("## Residuals by region, base model\n\n");
+        table(&mut s, &self.residuals_before);
+        s.push_str("\n## Residuals by region, final model\n\n");
+        table(&mut s, &self.residuals_after);
+        s
+    }
+
+    /// Writes `diagnosis.json`, `diagnosis.md` and one SVG overlay per recording into `dir`.
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        std::fs::write(dir.join("diagnosis.json"), serde_json::to_string_pretty(self).map_err(std::io::Error::other)?)?;
+        std::fs::write(dir.join("diagnosis.md"), self.to_markdown())?;
+        for c in &self.curves {
+            let pts = |u: &[f64], y: &[f64]| -> Vec<(f64, f64)> { u.iter().copied().zip(y.iter().copied()).collect() };
+            let title = format!("{}: σ_n = {:.2} kPa", c.name, c.normal_stress_kpa);
+            let tau = Chart::new(title.clone(), "shear displacement (mm)", "shear stress (kPa)")
+                .series(Series::line("recording", pts(&c.recording.u_mm, &c.recording.tau_kpa)))
+                .series(Series::dashed("base model", pts(&c.base.u_mm, &c.base.tau_kpa)))
+                .series(Series::line(
+                    format!("final ({})", self.missing_physics),
+                    pts(&c.improved.u_mm, &c.improved.tau_kpa),
+                ));
+            let stem = c.name.trim_end_matches(".csv").replace(['/', '\\'], "_");
+            tau.save(dir.join(format!("{stem}_stress.svg")))?;
+            let dil = Chart::new(title, "shear displacement (mm)", "platen rise (mm)")
+                .series(Series::line("recording", pts(&c.recording.u_mm, &c.recording.v_mm)))
+                .series(Series::dashed("base model", pts(&c.base.u_mm, &c.base.v_mm)))
+                .series(Series::line(
+                    format!("final ({})", self.missing_physics),
+                    pts(&c.improved.u_mm, &c.improved.v_mm),
+                ));
+            dil.save(dir.join(format!("{stem}_dilation.svg")))?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,138 @@
+//! Tests of the diagnosis: reader, features, and a reduced blind proof.
+
+use rodbox_diagnose::diagnose::{perturbed_spec, run_curve, Params, Rig};
+use rodbox_diagnose::*;
+use rodbox_scenarios::direct_shear::DirectShearSpec;
+use rodbox_scenarios::Control;
+
+#[test]
+fn csv_units_are_converted() {
+    let a = "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm\n0,0,0\n0.5,10,0.1\n1,20,0.2\n";
+    let b = "shear_displacement_m,shear_stress_Pa,platen_vertical_displacement_m\n0,0,0\n0.0005,10000,0.0001\n0.001,20000,0.0002\n";
+    let ra = parse_recording(a, "sigma_27240.csv", None, &[]).unwrap();
+    let rb = parse_recording(b, "x.csv", Some(27.24), &[]).unwrap();
+    assert!((ra.normal_stress_kpa - 27.24).abs() < 1e-12);
+    for i in 0..3 {
+        assert!((ra.u_mm[i] - rb.u_mm[i]).abs() < 1e-12);
+        assert!((ra.tau_kpa[i] - rb.tau_kpa[i]).abs() < 1e-9);
+        assert!((ra.v_mm[i] - rb.v_mm[i]).abs() < 1e-12);
+    }
+    let c = "Disp (mm),Tau [kPa]\n0,0\n1,2\n2,3\n";
+    let rc = parse_recording(
+        c,
+        "s.csv",
+        Some(10.0),
+        &["shear_displacement=Disp (mm)".into(), "shear_stress=Tau [kPa]".into()],
+    )
+    .unwrap();
+    assert_eq!(rc.tau_kpa, vec![0.0, 2.0, 3.0]);
+    assert!(rc.v_mm.is_empty());
+}
+
+#[test]
+fn csv_errors_name_the_column() {
+    let bad_unit = "shear_displacement_mm,shear_stress_psi\n0,0\n1,1\n2,2\n";
+    let e = parse_recording(bad_unit, "sigma_1000.csv", None, &[]).unwrap_err();
+    assert!(matches!(&e, RecordingError::BadUnit { column, .. } if column == "shear_stress_psi"), "{e}");
+    assert!(e.to_string().contains("shear_stress_psi"));
+    let missing = "shear_displacement_mm,force_N\n0,0\n1,1\n2,2\n";
+    let e = parse_recording(missing, "sigma_1000.csv", None, &[]).unwrap_err();
+    assert!(matches!(&e, RecordingError::MissingColumn { quantity, .. } if quantity == "shear_stress"), "{e}");
+    let nan = "shear_displacement_mm,shear_stress_kPa\n0,0\n1,abc\n2,2\n";
+    let e = parse_recording(nan, "sigma_1000.csv", None, &[]).unwrap_err();
+    assert!(matches!(&e, RecordingError::BadNumber { column, line: 3, .. } if column == "shear_stress_kPa"), "{e}");
+    let e =
+        parse_recording("shear_displacement_mm,shear_stress_kPa\n0,0\n1,1\n2,2\n", "test.csv", None, &[]).unwrap_err();
+    assert!(matches!(e, RecordingError::NoNormalStress { .. }));
+    let e = parse_recording(nan, "sigma_1000.csv", None, &["shear_stress=nope".into()]).unwrap_err();
+    assert!(matches!(e, RecordingError::BadOverride { .. }));
+    assert!((normal_stress_from_name("dir/sigma_108960.csv").unwrap() - 108.96).abs() < 1e-9);
+}
+
+#[test]
+fn features_of_an_analytic_curve() {
+    // τ = 100 u for u <= 0.5, then a linear drop to 40 at u = 1.5, then 40; v = 0.3 u to 2, then 0.6.
+    let u: Vec<f64> = (0..=600).map(|i| i as f64 * 0.01).collect();
+    let tau: Vec<f64> = u
+        .iter()
+        .map(|&x| {
+            if x <= 0.5 {
+                100.0 * x
+            } else if x <= 1.5 {
+                50.0 - 10.0 * (x - 0.5)
+            } else {
+                40.0
+            }
+        })
+        .collect();
+    let v: Vec<f64> = u.iter().map(|&x| 0.3 * x.min(2.0)).collect();
+    let f = features(&u, &tau, &v).values;
+    assert!((f[0] - 100.0).abs() < 1e-6, "slope {}", f[0]);
+    assert!((f[1] - 49.8).abs() < 0.5, "peak {}", f[1]);
+    assert!((f[2] - 0.5).abs() < 0.03, "peak u {}", f[2]);
+    assert!((f[3] - (f[1] - 40.0)).abs() < 1e-6, "softening {}", f[3]);
+    assert!((f[4] - 40.0).abs() < 1e-9, "residual {}", f[4]);
+    assert!((f[5] - 0.6).abs() < 1e-9 && (f[6] - 0.6).abs() < 1e-9);
+    // Noise is estimated from the scatter.
+    let mut rng = 1u64;
+    let noisy: Vec<f64> = tau
+        .iter()
+        .map(|t| {
+            rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let g: f64 = (0..12).map(|k| ((rng >> (k * 5)) & 31) as f64 / 31.0).sum::<f64>() - 6.0;
+            t + 0.5 * g / 1.5
+        })
+        .collect();
+    let s = rodbox_diagnose::features::noise_sd(&noisy);
+    assert!(s > 0.1 && s < 1.0, "noise {s}");
+}
+
+fn small_scenario() -> DirectShearSpec {
+    let mut s = DirectShearSpec::default();
+    s.gap_m = 1e-3; // no wedging: a rig whose peaks the particles set
+    s.consolidation.drag_duration_s = 0.06;
+    s.consolidation.settle_duration_s = 0.03;
+    s.consolidation.reference_duration_s = 0.008;
+    s
+}
+
+/// Reduced blind proof: 2 normal stresses, 2 mm of shear, cohesion / rolling / null.
+#[test]
+fn reduced_prove() {
+    let t0 = std::time::Instant::now();
+    let mut cfg = ProveConfig::default();
+    cfg.diagnose.scenario = small_scenario();
+    cfg.diagnose.candidates = vec![Candidate::Cohesion, Candidate::RollingResistance];
+    cfg.diagnose.golden_iters = 4;
+    cfg.diagnose.mu_factors = vec![0.8, 1.25];
+    cfg.diagnose.refine_iters = 0;
+    cfg.diagnose.rate_check = false;
+    cfg.normal_stresses_kpa = vec![27.24, 108.96];
+    cfg.shear_mm = 2.0;
+    cfg.cases = vec![Hidden::Cohesion, Hidden::RollingResistance, Hidden::None];
+    let rep = prove(&cfg, &Control::default()).unwrap();
+    println!("{}", rep.to_markdown());
+    for d in &rep.diagnoses {
+        println!("{}", d.to_markdown().split("## Residuals by region, final").next().unwrap_or(""));
+    }
+    println!("reduced prove: {:.1} s", t0.elapsed().as_secs_f64());
+    assert_eq!(rep.cases[0].named, "cohesion", "cohesion case: {:?}", rep.cases[0]);
+    assert_eq!(rep.cases[2].named, "none", "null case: {:?}", rep.cases[2]);
+}
+
+#[test]
+#[ignore = "timing probe"]
+fn one_sim_timing() {
+    let s = small_scenario();
+    let (disks, w, split) = s.geometry().unwrap();
+    let p = Params { mu: 0.38, cohesion_f0: 0.0, rolling_mu_r: 0.0, wall_friction: 0.0, speed_factor: 1.0 };
+    let t0 = std::time::Instant::now();
+    let spec = perturbed_spec(&s, &disks, Rig { width: w, split, shear_mm: 2.0 }, 27.24, &p, 1, 1e-4, None);
+    let c = run_curve(&spec, &Control::default()).unwrap();
+    println!(
+        "{} rows, {:.2} s, {:?}",
+        c.u_mm.len(),
+        t0.elapsed().as_secs_f64(),
+        features(&c.u_mm, &c.tau_kpa, &c.v_mm)
+    );
+}
