@@ -43,9 +43,8 @@ fn diameter_quick() {
     run_quick("diameter");
 }
 
-/// The stiffness study at 100x kn needs 10x more steps; release-only in tests.
+/// The stiffness study at 100x kn needs 10x more steps (the slowest of the quick studies, ~2.5 min).
 #[test]
-#[cfg_attr(debug_assertions, ignore)]
 fn stiffness_quick() {
     run_quick("stiffness");
 }

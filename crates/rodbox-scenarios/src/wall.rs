@@ -259,6 +259,9 @@ pub struct Branch {
     pub steps: u64,
     /// Wall-clock seconds.
     pub wall_s: Real,
+    /// The engine error that ended the branch early (NaN, lost particle), if any.
+    #[serde(default)]
+    pub stopped_by: Option<String>,
 }
 
 /// Result of the wall test.
@@ -456,11 +459,17 @@ fn run_branch(
     let x0 = w.walls[wall].center.x;
     let mut done = 0u64;
     let mut cancelled = false;
-    while done < total_steps {
+    let mut stopped_by = None;
+    'outer: while done < total_steps {
         let mut fsum = 0.0;
         let n = per_sample.min(total_steps - done);
         for _ in 0..n {
-            w.step()?;
+            if let Err(e) = w.step() {
+                // keep everything recorded so far: the branch ends here, marked partial
+                stopped_by = Some(e.to_string());
+                cancelled = true;
+                break 'outer;
+            }
             fsum += w.walls[wall].force.x;
         }
         done += n;
@@ -478,8 +487,8 @@ fn run_branch(
     }
     let k = curve.column("k_h").unwrap_or_default();
     let r = curve.column("displacement_ratio").unwrap_or_default();
-    let q = k.len() - (k.len() / 4).max(1);
-    let k_large = mean(&k[q.min(k.len())..]);
+    let q = k.len().saturating_sub((k.len() / 4).max(1));
+    let k_large = if k.is_empty() { 0.0 } else { mean(&k[q..]) };
     let s = smooth(&k, (spec.samples / 50).max(1));
     let (mut ie, mut ke) = (0, if active { Real::INFINITY } else { Real::NEG_INFINITY });
     for (i, &v) in s.iter().enumerate() {
@@ -509,6 +518,7 @@ fn run_branch(
             quasi_static: qs,
             steps: done,
             wall_s: t0.elapsed().as_secs_f64(),
+            stopped_by,
             curve,
         },
         cancelled,
@@ -661,6 +671,9 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
                 b.quasi_static.inertial_number,
                 QuasiStatic::LIMIT
             ));
+        }
+        if let Some(e) = &b.stopped_by {
+            result.notes.push(format!("{} branch stopped early: {e}", b.direction));
         }
         result.branches.push(b);
         result.partial |= cancelled;

@@ -78,3 +78,19 @@ fn example_wall_files_parse() {
         s.validate().unwrap();
     }
 }
+
+/// The paper's conclusion 3: the ordered packing gives a larger passive pressure than the random
+/// one. (With an exact square lattice the difference is orders of magnitude: see docs/validation.md.)
+#[test]
+fn ordered_packing_passive_exceeds_random() {
+    let mut ordered = small(1);
+    ordered.packing = BackfillPacking::Square;
+    ordered.mode = wall::WallMode::Passive;
+    let mut random = small(1);
+    random.mode = wall::WallMode::Passive;
+    let o = wall::run(&ordered, &Control::default()).unwrap();
+    let r = wall::run(&random, &Control::default()).unwrap();
+    assert!(o.kp_peak.unwrap() > 2.0 * r.kp_peak.unwrap(), "ordered {:?} vs random {:?}", o.kp_peak, r.kp_peak);
+    // the exact lattice carries no horizontal stress at rest: K0 = 0 up to rounding
+    assert!(o.k0.abs() < 1e-6, "square-lattice K0 = {}", o.k0);
+}
