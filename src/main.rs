@@ -358,28 +358,8 @@ fn main() -> Result<()> {
             println!("missing physics: {}; wrote {}", d.missing_physics, out.join("diagnosis.md").display());
         }
         Cmd::Prove { quick, out, quiet } => {
-            let mut cfg = rodbox_diagnose::ProveConfig::default();
-            if quick {
-                let mut s = rodbox_scenarios::direct_shear::DirectShearSpec::default();
-                s.gap_m = 1e-3;
-                s.consolidation.drag_duration_s = 0.06;
-                s.consolidation.settle_duration_s = 0.03;
-                s.consolidation.reference_duration_s = 0.008;
-                cfg.diagnose.scenario = s;
-                cfg.diagnose.candidates =
-                    vec![rodbox_diagnose::Candidate::Cohesion, rodbox_diagnose::Candidate::RollingResistance];
-                cfg.diagnose.golden_iters = 4;
-                cfg.diagnose.mu_factors = vec![0.8, 1.25];
-                cfg.diagnose.refine_iters = 0;
-                cfg.diagnose.rate_check = false;
-                cfg.normal_stresses_kpa = vec![27.24, 108.96];
-                cfg.shear_mm = 2.0;
-                cfg.cases = vec![
-                    rodbox_diagnose::Hidden::Cohesion,
-                    rodbox_diagnose::Hidden::RollingResistance,
-                    rodbox_diagnose::Hidden::None,
-                ];
-            }
+            let cfg =
+                if quick { rodbox_diagnose::ProveConfig::quick() } else { rodbox_diagnose::ProveConfig::default() };
             let (ctl, pb) = progress_control(quiet, "prove");
             let rep = rodbox_diagnose::prove(&cfg, &ctl)?;
             if let Some(pb) = pb {

@@ -141,6 +141,29 @@ fn to_csv(c: &SimCurve) -> String {
     s
 }
 
+impl ProveConfig {
+    /// The reduced proof run in CI and by `rodbox prove --quick`: a rig with a 1 mm gap (no
+    /// wedging, so the particles set the peaks), short consolidation, 2 normal stresses, 2 mm of
+    /// shear, 3 cases (cohesion, rolling resistance, none), a coarse search and no rate check.
+    pub fn quick() -> Self {
+        let mut cfg = ProveConfig::default();
+        let s = &mut cfg.diagnose.scenario;
+        s.gap_m = 1e-3;
+        s.consolidation.drag_duration_s = 0.06;
+        s.consolidation.settle_duration_s = 0.03;
+        s.consolidation.reference_duration_s = 0.008;
+        cfg.diagnose.candidates = vec![crate::Candidate::Cohesion, crate::Candidate::RollingResistance];
+        cfg.diagnose.golden_iters = 4;
+        cfg.diagnose.mu_factors = vec![0.8, 1.25];
+        cfg.diagnose.refine_iters = 0;
+        cfg.diagnose.rate_check = false;
+        cfg.normal_stresses_kpa = vec![27.24, 108.96];
+        cfg.shear_mm = 2.0;
+        cfg.cases = vec![Hidden::Cohesion, Hidden::RollingResistance, Hidden::None];
+        cfg
+    }
+}
+
 /// Runs the proof.
 pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseError> {
     let t0 = Instant::now();

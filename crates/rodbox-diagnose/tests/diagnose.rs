@@ -100,16 +100,7 @@ fn small_scenario() -> DirectShearSpec {
 #[test]
 fn reduced_prove() {
     let t0 = std::time::Instant::now();
-    let mut cfg = ProveConfig::default();
-    cfg.diagnose.scenario = small_scenario();
-    cfg.diagnose.candidates = vec![Candidate::Cohesion, Candidate::RollingResistance];
-    cfg.diagnose.golden_iters = 4;
-    cfg.diagnose.mu_factors = vec![0.8, 1.25];
-    cfg.diagnose.refine_iters = 0;
-    cfg.diagnose.rate_check = false;
-    cfg.normal_stresses_kpa = vec![27.24, 108.96];
-    cfg.shear_mm = 2.0;
-    cfg.cases = vec![Hidden::Cohesion, Hidden::RollingResistance, Hidden::None];
+    let cfg = ProveConfig::quick();
     let rep = prove(&cfg, &Control::default()).unwrap();
     println!("{}", rep.to_markdown());
     for d in &rep.diagnoses {
