@@ -139,7 +139,7 @@ fn write_wall(dir: &Path, res: &ScenarioResult, r: &WallTestResult) -> Result<()
         "Theory for φ = {:.1}° and wall friction δ = {:.1}°.\n\n",
         r.spec.theory.phi_deg, r.delta_deg
     ));
-    md.push_str("| branch | speed (mm/s) | to dH/H | inertial number I | quasi-static (I ≤ 1e-3) | steps | wall-clock (s) |\n|---|---|---|---|---|---|---|\n");
+    md.push_str("| branch | speed (mm/s) | to dH/H | inertial number I | I ≤ 1e-3 | steps | wall-clock (s) |\n|---|---|---|---|---|---|---|\n");
     for b in &r.branches {
         let last = b.curve.rows.last().map_or(0.0, |x| x[0]);
         md.push_str(&format!(
@@ -153,6 +153,7 @@ fn write_wall(dir: &Path, res: &ScenarioResult, r: &WallTestResult) -> Result<()
             b.wall_s
         ));
     }
+    md.push_str("\nI ≤ 1e-3 is necessary, not sufficient, for a rate-independent result: at paper size halving the passive speed changed K_p by about a third (docs/validation.md). Run with `--certify` to check this run.\n");
     md.push_str("\n![K_h vs dH/H](k_h.svg)\n\n![pressure profile](profile.svg)\n");
     if !r.notes.is_empty() {
         md.push_str("\n## Notes\n\n");

@@ -228,7 +228,7 @@ fn markdown(o: &StudyOutput) -> String {
             if r.flagged { " **flagged**" } else { "" }
         ));
     }
-    md.push_str("\nFlagged rows broke the quasi-static limit (inertial number > 1e-3) in at least one run; they are kept, not hidden, and should be rerun slower.\n\n");
+    md.push_str("\nFlagged rows broke the quasi-static limit (inertial number > 1e-3) in at least one run; they are kept, not hidden, and should be rerun slower. I ≤ 1e-3 is necessary, not sufficient: at paper size, halving the passive wall speed lowered K_p by about a third (docs/validation.md), so passive values at the default speed are upper estimates until a speed-convergence check (`rodbox run … --certify`) passes.\n\n");
     md.push_str("## Paper conclusions\n\n| finding | reproduced here | evidence |\n|---|---|---|\n");
     for c in &o.conclusions {
         md.push_str(&format!("| {} | {} | {} |\n", c.claim, c.reproduced, c.evidence));
