@@ -294,24 +294,46 @@ pub trait ContactModel: Copy + Send + Sync + 'static {
     fn shear_stiffness(&self) -> Real;
 }
 
-/// The linear law with every slot folded into a few constants (see the crate docs).
+/// The linear law with every slot folded into a few constants (see the crate docs). The fields
+/// are public so that specialised kernels (the engine's vectorised pair loop) use exactly these
+/// constants instead of folding the spec a second time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinearModel {
-    kn: Real,
-    ks: Real,
-    mu: Real,
-    /// `c_n = an·sqrt(m_eff) + bn·m_eff`
-    an: Real,
-    bn: Real,
-    at: Real,
-    bt: Real,
-    /// 1 when the cap includes the dashpot, else 0.
-    cap_total: Real,
-    mu_r: Real,
-    f0: Real,
+    /// Normal stiffness (N/m).
+    pub kn: Real,
+    /// Shear stiffness (N/m).
+    pub ks: Real,
+    /// Friction coefficient.
+    pub mu: Real,
+    /// Normal dashpot `c_n = an·sqrt(m_eff) + bn·m_eff`: the critical-ratio part.
+    pub an: Real,
+    /// Normal dashpot: the mass-velocity part.
+    pub bn: Real,
+    /// Tangential dashpot `c_t = at·sqrt(m_eff) + bt·m_eff`: the critical-ratio part.
+    pub at: Real,
+    /// Tangential dashpot: the mass-velocity part.
+    pub bt: Real,
+    /// 1 when the Coulomb cap includes the dashpot, else 0.
+    pub cap_total: Real,
+    /// Rolling-resistance coefficient (0 = off).
+    pub mu_r: Real,
+    /// Cohesive pull-off force (N, 0 = off).
+    pub f0: Real,
 }
 
 impl LinearModel {
+    /// Dashpot coefficients `(c_n, c_t)` (N·s/m) of a contact of effective mass `m_eff` (kg).
+    #[inline(always)]
+    pub fn damping_coefficients(&self, m_eff: Real) -> (Real, Real) {
+        let sq = m_eff.sqrt();
+        (self.an * sq + self.bn * m_eff, self.at * sq + self.bt * m_eff)
+    }
+
+    /// True when the rolling slot is active.
+    pub fn has_rolling(&self) -> bool {
+        self.mu_r > 0.0
+    }
+
     /// Folds a spec into constants.
     pub fn new(spec: &ContactLawSpec) -> Self {
         let (kn, ks, mu) = (spec.kn(), spec.ks(), spec.mu());

@@ -2,10 +2,7 @@
 
 use crate::spec::SimSpec;
 use rayon::prelude::*;
-use rodbox_contact::{
-    CohesionSpec, ContactInput, ContactLawSpec, ContactModel, CoulombCap, DampingSpec, History, LinearModel,
-    NormalSpec, RollingSpec, TangentialSpec,
-};
+use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, History, LinearModel};
 use rodbox_core::grid::{CellGrid, PairList};
 use rodbox_core::{Disk, InputError, Particles, Real, Vec2};
 use rodbox_walls::{closest_point, Wall, WallSpec};
@@ -28,64 +25,15 @@ fn chunk_len(n: usize, min: usize) -> usize {
     n.div_ceil(parts).div_ceil(8) * 8
 }
 
-/// The built-in linear law folded into constants, for the vectorised pair kernel. Mirrors
-/// `rodbox_contact::LinearModel::force` operation by operation (checked bitwise in the tests);
-/// `None` for laws the fast kernel does not cover (rolling resistance), which take the generic
-/// path.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct FastLinear {
-    kn: Real,
-    ks: Real,
-    mu: Real,
-    an: Real,
-    bn: Real,
-    at: Real,
-    bt: Real,
-    cap_total: Real,
-    f0: Real,
-}
+/// The law of the vectorised pair kernel: `rodbox_contact::LinearModel` itself (its public
+/// constants), whose `force` the kernel mirrors operation by operation (checked bitwise in the
+/// tests). `fast_law` gives `None` for laws the fast kernel does not cover (rolling resistance),
+/// which take the generic path.
+type FastLinear = LinearModel;
 
-impl FastLinear {
-    fn from_spec(s: &ContactLawSpec) -> Option<Self> {
-        let kn = match s.normal {
-            NormalSpec::Linear { kn } => kn,
-            #[allow(unreachable_patterns)]
-            _ => return None,
-        };
-        let (ks, mu) = match s.tangential {
-            TangentialSpec::LinearCoulomb { ks, mu } => (ks, mu),
-            #[allow(unreachable_patterns)]
-            _ => return None,
-        };
-        let (an, bn, at, bt) = match s.damping {
-            DampingSpec::None => (0.0, 0.0, 0.0, 0.0),
-            DampingSpec::CriticalRatio { normal, tangential } => {
-                (2.0 * normal * kn.sqrt(), 0.0, 2.0 * tangential * ks.sqrt(), 0.0)
-            }
-            DampingSpec::MassVelocity { gamma_n, gamma_t } => (0.0, gamma_n, 0.0, gamma_t),
-            #[allow(unreachable_patterns)]
-            _ => return None,
-        };
-        match s.rolling {
-            RollingSpec::None => {}
-            _ => return None,
-        }
-        let f0 = match s.cohesion {
-            CohesionSpec::None => 0.0,
-            CohesionSpec::ConstantPull { f0 } => f0,
-            #[allow(unreachable_patterns)]
-            _ => return None,
-        };
-        let cap_total = if s.coulomb_cap == CoulombCap::Total { 1.0 } else { 0.0 };
-        Some(Self { kn, ks, mu, an, bn, at, bt, cap_total, f0 })
-    }
-
-    /// Damping coefficients `(c_n, c_t)` of a pair of effective mass `m_eff`.
-    #[inline(always)]
-    fn damping(&self, m_eff: Real) -> (Real, Real) {
-        let sq = m_eff.sqrt();
-        (self.an * sq + self.bn * m_eff, self.at * sq + self.bt * m_eff)
-    }
+fn fast_law(spec: &ContactLawSpec) -> Option<FastLinear> {
+    let m = LinearModel::new(spec);
+    (!m.has_rolling()).then_some(m)
 }
 
 /// A run that cannot go on.
@@ -306,7 +254,7 @@ impl<M: ContactModel> World<M> {
             scratch_pairs: PairList::default(),
         };
         if std::any::TypeId::of::<M>() == std::any::TypeId::of::<LinearModel>() {
-            world.fast = FastLinear::from_spec(&world.spec.material.contact);
+            world.fast = fast_law(&world.spec.material.contact);
         }
         let mut g = 0u32;
         for w in &world.walls {
@@ -462,7 +410,7 @@ impl<M: ContactModel> World<M> {
             self.pct.clear();
             if let Some(f) = self.fast {
                 for &me in &self.pmeff {
-                    let (cn, ct) = f.damping(me);
+                    let (cn, ct) = f.damping_coefficients(me);
                     self.pcn.push(cn);
                     self.pct.push(ct);
                 }
@@ -1143,6 +1091,7 @@ fn fast_pairs(
 mod tests {
     use super::*;
     use proptest::prelude::*;
+    use rodbox_contact::{CohesionSpec, CoulombCap, DampingSpec, RollingSpec};
 
     fn laws() -> Vec<ContactLawSpec> {
         let mut v = Vec::new();
@@ -1178,9 +1127,9 @@ mod tests {
             let m = pi.len();
             let meff: Vec<Real> = (0..m).map(|k| 1.0 / (p.inv_mass[pi[k] as usize] + p.inv_mass[pj[k] as usize])).collect();
             for spec in laws() {
-                let f = FastLinear::from_spec(&spec).expect("fast law");
+                let f = fast_law(&spec).expect("fast law");
                 let law = LinearModel::new(&spec);
-                let (cn, ct): (Vec<Real>, Vec<Real>) = meff.iter().map(|&me| f.damping(me)).unzip();
+                let (cn, ct): (Vec<Real>, Vec<Real>) = meff.iter().map(|&me| f.damping_coefficients(me)).unzip();
                 let h0: Vec<History> = (0..m).map(|k| History { fs: fs * (k as Real - 2.0), mr: 0.0 }).collect();
                 let (mut ha, mut hb) = (h0.clone(), h0);
                 let (mut sa, mut sb) = (vec![[0.0; 4]; m], vec![[7.0; 4]; m]);
@@ -1201,7 +1150,7 @@ mod tests {
     fn rolling_resistance_takes_the_generic_path() {
         let mut l = ContactLawSpec::default();
         l.rolling = RollingSpec::Linear { mu_r: 0.1 };
-        assert!(FastLinear::from_spec(&l).is_none());
-        assert!(FastLinear::from_spec(&ContactLawSpec::default()).is_some());
+        assert!(fast_law(&l).is_none());
+        assert!(fast_law(&ContactLawSpec::default()).is_some());
     }
 }
