@@ -277,10 +277,22 @@ fn write_plots(
             |r: &Row| r.coulomb_kp,
         ),
     ] {
+        // a lattice's passive K can be orders of magnitude above the random packing's: plotted on
+        // one linear axis it would flatten the random curve, so it is then left to the table
+        let max_of = |packing: &str| {
+            rows.iter().filter(|r| r.kind == "mean" && r.packing == packing).filter_map(get).fold(0.0_f64, f64::max)
+        };
+        let (max_ordered, max_random) = (max_of("ordered"), max_of("random"));
+        let omit_ordered = max_random > 0.0 && max_ordered > 10.0 * max_random;
+        let title = if omit_ordered {
+            format!("{title} (ordered: up to {max_ordered:.0}, off scale)")
+        } else {
+            title.to_string()
+        };
         let mut c = Chart::new(title, xlab, "K (-)").log_x(log);
         for packing in ["ordered", "random"] {
             let m: Vec<&Row> = rows.iter().filter(|r| r.kind == "mean" && r.packing == packing).collect();
-            if m.is_empty() {
+            if m.is_empty() || (packing == "ordered" && omit_ordered) {
                 continue;
             }
             let pts: Vec<(f64, f64)> = m.iter().map(|r| (r.value, get(r).unwrap_or(f64::NAN))).collect();
