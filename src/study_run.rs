@@ -208,8 +208,8 @@ fn markdown(o: &StudyOutput) -> String {
         ));
     }
     md.push_str(&format!(
-        "Backfill {} × {} rods, wall speeds {:.1} mm/s (active, to dH/H = {}) and {:.1} mm/s (passive, to dH/H = {}); random packings: {} seeds, mean and 95 % interval (Student t). Coulomb with δ = 0 (smooth wall).\n\n",
-        s.base.columns, s.base.layers, s.base.active_speed_m_per_s * 1e3, s.base.active_max_ratio, s.base.passive_speed_m_per_s * 1e3, s.base.passive_max_ratio, s.seeds.len()
+        "Backfill {} × {} rods, wall speeds {:.1} mm/s (active, to dH/H = {}) and {:.1} mm/s (passive, to dH/H = {}); random packings: {} seeds, mean and 95 % interval (Student t). Coulomb with δ = atan(μ_wall) = {:.1}°.\n\n",
+        s.base.columns, s.base.layers, s.base.active_speed_m_per_s * 1e3, s.base.active_max_ratio, s.base.passive_speed_m_per_s * 1e3, s.base.passive_max_ratio, s.seeds.len(), s.base.wall_friction.atan().to_degrees()
     ));
     md.push_str(&format!("| {} | packing | n | K0 | K_a | Coulomb K_a | K_p peak | K_p residual | Coulomb K_p | max inertial number |\n|---|---|---|---|---|---|---|---|---|---|\n", s.parameter.label()));
     for r in o.rows.iter().filter(|r| r.kind == "mean") {

@@ -197,7 +197,7 @@ pub fn plan(study: &StudySpec) -> Result<Vec<RunSpec>, StudyError> {
             }
             Parameter::StiffnessFactor => {
                 let c = &mut base.model.material.contact;
-                c.set_kn_ks_mu(rodbox_contact_kn() * v, rodbox_contact_ks() * v, c.mu());
+                c.set_kn_ks_mu(rodbox_contact::TABLE1_KN * v, rodbox_contact::TABLE1_KS * v, c.mu());
             }
             Parameter::DiameterMm => {
                 let d = v * 1e-3;
@@ -231,13 +231,6 @@ pub fn plan(study: &StudySpec) -> Result<Vec<RunSpec>, StudyError> {
         }
     }
     Ok(runs)
-}
-
-fn rodbox_contact_kn() -> Real {
-    10.35e6
-}
-fn rodbox_contact_ks() -> Real {
-    1.95e6
 }
 
 /// One row of study.json.
@@ -650,7 +643,7 @@ mod tests {
     }
 
     #[test]
-    fn aggregate_means_and_intervals() {
+    fn mean_interval_and_packing_conclusion() {
         let runs: Vec<RunSpec> = plan(&study(Parameter::FrictionDeg, vec![20.9])).unwrap();
         assert_eq!(runs.len(), 4);
         let rows = vec![
@@ -659,12 +652,7 @@ mod tests {
             row(20.9, "random", 0.32, 4.4),
             row(20.9, "random", 0.34, 4.2),
         ];
-        let means: Vec<Row> = {
-            // emulate: aggregate over hand-made rows by reusing the grouping code through conclusions' input shape
-            let mut v = rows.clone();
-            v.retain(|r| r.packing == "random");
-            v
-        };
+        let means: Vec<Row> = rows.iter().filter(|r| r.packing == "random").cloned().collect();
         let (m, c) = ci(&means.iter().filter_map(|r| r.ka).collect::<Vec<_>>());
         assert!((m.unwrap() - 0.32).abs() < 1e-12);
         let (lo, hi) = c.unwrap();
