@@ -28,7 +28,7 @@ mod spec;
 mod world;
 
 pub use measure::{disk_rect_area, Rect, RegionStress};
-pub use spec::{MaterialSpec, SimSpec};
+pub use spec::{EndFriction, MaterialSpec, SimSpec};
 pub use world::{SimError, WallContactRecord, World};
 
 /// The engine with the paper's linear law (the only law so far).

@@ -60,6 +60,42 @@ pub struct SimSpec {
     /// Overlap allowed at the start, as a fraction of the smaller radius; default 0.01.
     #[serde(default = "default_overlap_tol")]
     pub initial_overlap_tolerance: Real,
+    /// Friction of the rod ends on the side plates of a rig (off by default).
+    #[serde(default)]
+    pub end_friction: EndFriction,
+}
+
+/// Coulomb friction of the rod ends on the rig's side plates (glass or acrylic sheets that hold
+/// the rods of an analog soil in their plane).
+///
+/// Each rod is pressed on the plates with `pressure_pa` over both end faces (area `2πr²`), so it
+/// feels a friction force of at most `F = mu·pressure_pa·2πr²` against its in-plane velocity and a
+/// friction torque of at most `(2/3)·F·r` against its spin (a uniformly pressed disk face).
+/// A scenario sets `pressure_pa` from its loading, e.g. a lateral coefficient times the normal
+/// stress of a direct shear test, which makes the end friction proportional to the normal stress.
+/// Stick is exact: the friction is applied as an implicit velocity projection at each half kick
+/// (`v ← v·max(0, 1 − h·F/(m|v|))`), which never reverses a velocity and holds a particle at rest
+/// while the other forces on it stay below `F`. The friction is not part of the stored forces.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct EndFriction {
+    /// Friction coefficient of rod end on plate μ_end (dimensionless, 0..10); 0 = off.
+    #[serde(default)]
+    pub mu: Real,
+    /// Pressure of the rod ends on the plates (Pa).
+    #[serde(default)]
+    pub pressure_pa: Real,
+}
+
+impl EndFriction {
+    /// Largest friction force on a rod of radius `r` (N): `mu·pressure·2πr²`.
+    pub fn force_cap(&self, r: Real) -> Real {
+        self.mu * self.pressure_pa * 2.0 * std::f64::consts::PI * r * r
+    }
+    /// True when the friction acts.
+    pub fn is_on(&self) -> bool {
+        self.mu > 0.0 && self.pressure_pa > 0.0
+    }
 }
 
 fn default_gravity() -> Vec2 {
@@ -86,6 +122,7 @@ impl Default for SimSpec {
             dt_safety: default_safety(),
             skin: None,
             initial_overlap_tolerance: default_overlap_tol(),
+            end_friction: EndFriction::default(),
         }
     }
 }
@@ -109,6 +146,8 @@ impl SimSpec {
             check_positive("skin", s, "m")?;
         }
         check_range("initial_overlap_tolerance", self.initial_overlap_tolerance, 0.0, 0.5, "(fraction of radius)")?;
+        check_range("end_friction.mu", self.end_friction.mu, 0.0, 10.0, "")?;
+        check_range("end_friction.pressure_pa", self.end_friction.pressure_pa, 0.0, 1e9, "Pa")?;
         Ok(())
     }
 }

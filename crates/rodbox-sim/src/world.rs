@@ -32,8 +32,11 @@ fn chunk_len(n: usize, min: usize) -> usize {
 type FastLinear = LinearModel;
 
 fn fast_law(spec: &ContactLawSpec) -> Option<FastLinear> {
+    // the kernel mirrors the linear normal spring only (other normal laws, e.g. Hertz, and
+    // rolling resistance take the generic path)
+    let linear = matches!(spec.normal, rodbox_contact::NormalSpec::Linear { .. });
     let m = LinearModel::new(spec);
-    (!m.has_rolling()).then_some(m)
+    (linear && !m.has_rolling()).then_some(m)
 }
 
 /// A run that cannot go on.
@@ -585,6 +588,8 @@ impl<M: ContactModel> World<M> {
         let n = p.len();
         let cl = chunk_len(n, PMIN);
         let (xref, yref) = (&self.xref, &self.yref);
+        let ef = self.spec.end_friction;
+        let (rad_all, ef_on) = (&p.radius, ef.is_on() && h > 0.0);
         let chunk = |c: usize,
                      x: &mut [Real],
                      y: &mut [Real],
@@ -603,13 +608,26 @@ impl<M: ContactModel> World<M> {
             let (xr, yr) = (&xref[base..base + len], &yref[base..base + len]);
             let (y, vx, vy, om, th) = (&mut y[..len], &mut vx[..len], &mut vy[..len], &mut om[..len], &mut th[..len]);
             let (fx, fy, tq, im, ii) = (&fx[..len], &fy[..len], &tq[..len], &im[..len], &ii[..len]);
-            for k in 0..len {
-                vx[k] += h * fx[k] * im[k];
-                vy[k] += h * fy[k] * im[k];
-                om[k] += h * tq[k] * ii[k];
-                x[k] += dt * vx[k];
-                y[k] += dt * vy[k];
-                th[k] += dt * om[k];
+            if ef_on {
+                let rad = &rad_all[base..base + len];
+                for k in 0..len {
+                    vx[k] += h * fx[k] * im[k];
+                    vy[k] += h * fy[k] * im[k];
+                    om[k] += h * tq[k] * ii[k];
+                    end_friction_kick(&ef, h, rad[k], im[k], ii[k], &mut vx[k], &mut vy[k], &mut om[k]);
+                    x[k] += dt * vx[k];
+                    y[k] += dt * vy[k];
+                    th[k] += dt * om[k];
+                }
+            } else {
+                for k in 0..len {
+                    vx[k] += h * fx[k] * im[k];
+                    vy[k] += h * fy[k] * im[k];
+                    om[k] += h * tq[k] * ii[k];
+                    x[k] += dt * vx[k];
+                    y[k] += dt * vy[k];
+                    th[k] += dt * om[k];
+                }
             }
             // eight independent lanes so that the max and the finiteness check vectorise; a
             // non-finite d2 or omega poisons the check sum (0·inf = NaN)
@@ -787,7 +805,9 @@ impl<M: ContactModel> World<M> {
         let alpha = self.spec.local_damping;
         let drag = self.spec.viscous_drag;
         let (nstart, nslot, sf, ncol, kcol) = (&self.nstart, &self.nslot, &self.sf, &self.ncol, self.kcol);
-        let (mass, im, ii) = (&p.mass, &p.inv_mass, &p.inv_inertia);
+        let (mass, im, ii, rad_all) = (&p.mass, &p.inv_mass, &p.inv_inertia, &p.radius);
+        let ef = self.spec.end_friction;
+        let ef_on = ef.is_on() && h > 0.0;
         let n = p.len();
         let cl = chunk_len(n, PMIN);
         let damped = alpha != 0.0 || drag != 0.0;
@@ -858,6 +878,12 @@ impl<M: ContactModel> World<M> {
                 vx[k] += h * fxo[k] * im[k];
                 vy[k] += h * fyo[k] * im[k];
                 om[k] += h * tqo[k] * ii[k];
+            }
+            if ef_on {
+                let rad = &rad_all[base..base + len];
+                for k in 0..len {
+                    end_friction_kick(&ef, h, rad[k], im[k], ii[k], &mut vx[k], &mut vy[k], &mut om[k]);
+                }
             }
         };
         if cl < n {
@@ -982,6 +1008,31 @@ impl<M: ContactModel> World<M> {
         let kn = self.wall_kn[w];
         self.walls[w].update_kinematic(self.dt, kn, self.spec.material.thickness);
     }
+}
+
+/// End friction over a half step `h` as an implicit velocity projection (see
+/// [`crate::EndFriction`]): the speed is reduced by at most `h·F/m` and never reversed, the spin
+/// by at most `h·(2/3)·F·r/I`.
+#[inline]
+fn end_friction_kick(
+    ef: &crate::EndFriction,
+    h: Real,
+    r: Real,
+    im: Real,
+    ii: Real,
+    vx: &mut Real,
+    vy: &mut Real,
+    om: &mut Real,
+) {
+    let f = ef.force_cap(r);
+    let s = (*vx * *vx + *vy * *vy).sqrt();
+    let dv = h * f * im;
+    let k = if s > dv { 1.0 - dv / s } else { 0.0 };
+    *vx *= k;
+    *vy *= k;
+    let dw = h * f * r * (2.0 / 3.0) * ii;
+    let w = om.abs();
+    *om *= if w > dw { 1.0 - dw / w } else { 0.0 };
 }
 
 /// The pair kernel for any law: one candidate pair at a time.

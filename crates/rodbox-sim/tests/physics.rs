@@ -200,3 +200,53 @@ fn nan_stops_the_run_with_step_and_particle() {
         other => panic!("expected NonFinite, got {other:?}"),
     }
 }
+
+/// End friction (rod ends on side plates): a sliding disk decelerates at exactly F/m and stops
+/// at v0²/(2F/m); a disk pulled by a force below the cap stays exactly where it is; above the cap
+/// it accelerates at (G - F)/m; a spinning disk stops its spin at the torque cap (2/3)·F·r.
+#[test]
+fn end_friction_is_coulomb_with_exact_stick() {
+    let r = 0.003;
+    let mut spec = quiet_spec(ContactLawSpec::default());
+    spec.end_friction = rodbox_sim::EndFriction { mu: 0.3, pressure_pa: 50e3 };
+    spec.dt = Some(1e-5);
+    let m = 2702.0 * std::f64::consts::PI * r * r * 0.06;
+    let f = spec.end_friction.force_cap(r);
+    assert!((f - 0.3 * 50e3 * 2.0 * std::f64::consts::PI * r * r).abs() < 1e-15);
+    let a = f / m;
+    // sliding to rest
+    let v0 = 0.05;
+    let d = [Disk { pos: Vec2::ZERO, radius: r, vel: Vec2::new(v0 * 0.6, v0 * 0.8), omega: 0.0 }];
+    let mut w = Simulation::new(spec, &d, &[]).unwrap();
+    let t_stop = v0 / a;
+    w.run((0.5 * t_stop / 1e-5) as u64).unwrap();
+    let v_half = (w.p.vx[0].powi(2) + w.p.vy[0].powi(2)).sqrt();
+    assert!((v_half - (v0 - a * w.time)).abs() < 1e-9, "v {v_half} vs {}", v0 - a * w.time);
+    w.run((t_stop / 1e-5) as u64).unwrap();
+    let dist = (w.p.x[0].powi(2) + w.p.y[0].powi(2)).sqrt();
+    let exact = v0 * v0 / (2.0 * a);
+    assert!((dist - exact).abs() < 1e-3 * exact, "stop distance {dist} vs {exact}");
+    assert_eq!(w.p.vx[0], 0.0);
+    assert!((w.p.y[0] / w.p.x[0] - 0.8 / 0.6).abs() < 1e-9, "slides along its velocity");
+    // pulled (gravity as the pulling force) below and above the cap
+    for (g, moves) in [(0.9 * a, false), (1.5 * a, true)] {
+        let mut s = spec;
+        s.gravity = Vec2::new(g, 0.0);
+        let d = [Disk { pos: Vec2::ZERO, radius: r, vel: Vec2::ZERO, omega: 0.0 }];
+        let mut w = Simulation::new(s, &d, &[]).unwrap();
+        w.run(500).unwrap();
+        if moves {
+            let t = w.time;
+            let exact = 0.5 * (g - a) * t * t;
+            assert!((w.p.x[0] - exact).abs() < 1e-6 * exact, "x {} vs {exact}", w.p.x[0]);
+        } else {
+            assert_eq!(w.p.x[0], 0.0, "a pull below the cap must not move the rod at all");
+        }
+    }
+    // spin: decelerates at (2/3)·F·r / I with I = m r²/2
+    let d = [Disk { pos: Vec2::ZERO, radius: r, vel: Vec2::ZERO, omega: 300.0 }];
+    let mut w = Simulation::new(spec, &d, &[]).unwrap();
+    w.run(100).unwrap();
+    let alpha = (2.0 / 3.0) * f * r / (0.5 * m * r * r);
+    assert!((w.p.omega[0] - (300.0 - alpha * w.time)).abs() < 1e-9, "omega {}", w.p.omega[0]);
+}
