@@ -10,6 +10,7 @@ pub mod output;
 pub mod shear_report;
 pub mod slurm;
 pub mod study_run;
+pub mod vtk;
 
 pub use rodbox_contact as contact;
 pub use rodbox_core as core;

@@ -28,6 +28,10 @@ enum Cmd {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Write N VTK snapshots per phase (particles, contact forces, walls) into OUT/vtk for
+        /// ParaView (retaining-wall test: at rest, active, passive).
+        #[arg(long, value_name = "N")]
+        vtk: Option<usize>,
     },
     /// Parameter studies: `study friction|stiffness|diameter|packing|all|FILE`, or
     /// `study plan NAME`, `study run-one SPEC --out DIR`, `study aggregate DIR`,
@@ -288,11 +292,35 @@ fn study_cmd(
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Run { scenario, out, certify, quiet } => {
+        Cmd::Run { scenario, out, certify, quiet, vtk } => {
             let spec = read_scenario(&scenario)?;
             let out = out.unwrap_or_else(|| PathBuf::from("results").join(scenario.file_stem().unwrap_or_default()));
-            let (ctl, pb) = progress_control(quiet, "run");
+            let (mut ctl, pb) = progress_control(quiet, "run");
+            let vtk_state = vtk.map(|n| {
+                if n == 0 || n > 10_000 {
+                    anyhow::bail!("--vtk: {n} snapshots per phase is outside the allowed range [1, 10000]");
+                }
+                let w = Arc::new(std::sync::Mutex::new((rodbox::vtk::VtkWriter::new(&out.join("vtk"), n), None)));
+                let w2 = w.clone();
+                ctl.observer = Some(Arc::new(move |sim, phase, k, n| {
+                    let mut g = w2.lock().expect("vtk writer");
+                    if g.1.is_none() {
+                        if let Err(e) = g.0.observe(sim, phase, k, n) {
+                            g.1 = Some(e.to_string());
+                        }
+                    }
+                }));
+                Ok(w)
+            });
+            let vtk_state = vtk_state.transpose()?;
             let res = spec.run(&ctl)?;
+            if let Some(v) = &vtk_state {
+                let g = v.lock().expect("vtk writer");
+                match &g.1 {
+                    Some(e) => eprintln!("warning: VTK snapshots stopped: {e}"),
+                    None => println!("wrote {} VTK snapshots into {}", g.0.count(), out.join("vtk").display()),
+                }
+            }
             if let Some(pb) = &pb {
                 pb.finish_and_clear();
             }

@@ -167,7 +167,13 @@ fn write_wall(dir: &Path, res: &ScenarioResult, r: &WallTestResult) -> Result<()
 /// Short name of the packing of a wall test.
 pub fn packing_name(r: &WallTestResult) -> String {
     match &r.spec.packing {
-        rodbox_scenarios::wall::BackfillPacking::Square => "square lattice".into(),
+        rodbox_scenarios::wall::BackfillPacking::Square { diameter_spread_m, seed } => {
+            if *diameter_spread_m > 0.0 {
+                format!("square lattice, rod diameters in [d - {:.3} mm, d], seed {seed}", diameter_spread_m * 1e3)
+            } else {
+                "square lattice (exact)".into()
+            }
+        }
         rodbox_scenarios::wall::BackfillPacking::Hexagonal => "hexagonal lattice".into(),
         rodbox_scenarios::wall::BackfillPacking::Random { seed, porosity, .. } => {
             format!("random {:.1} % seed {seed}", porosity * 100.0)

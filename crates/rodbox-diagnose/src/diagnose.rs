@@ -450,7 +450,7 @@ impl Engine<'_> {
             return Err(DiagnoseError::Cancelled);
         }
         let spec = self.spec(case, p, seed)?;
-        let ctl = Control { cancel: self.ctl.cancel.clone(), progress: None };
+        let ctl = Control { cancel: self.ctl.cancel.clone(), progress: None, observer: None };
         let c = run_curve(&spec, &ctl)?;
         self.count.fetch_add(1, Ordering::Relaxed);
         Ok(c)

@@ -191,7 +191,7 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
                 Some(p.rolling_mu_r)
             }
         };
-        let sub = Control { cancel: ctl.cancel.clone(), progress: None };
+        let sub = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
         let curves: Vec<SimCurve> = cfg
             .normal_stresses_kpa
             .par_iter()

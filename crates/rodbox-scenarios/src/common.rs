@@ -27,6 +27,11 @@ pub enum ScenarioError {
 /// A progress callback: (fraction done 0..1, phase name).
 pub type ProgressFn = Arc<dyn Fn(Real, &str) + Send + Sync>;
 
+/// A state observer: (the world, phase name, sample index in the phase, samples in the phase).
+/// Drivers call it at every recorded sample (and once at the end of settling); the caller decides
+/// what to keep (e.g. the CLI writes a few VTK snapshots per phase). Drivers never write files.
+pub type ObserveFn = Arc<dyn Fn(&rodbox_sim::Simulation, &str, usize, usize) + Send + Sync>;
+
 /// Progress reporting and cancellation, shared with the caller (CLI, study runner).
 #[derive(Clone, Default)]
 pub struct Control {
@@ -34,6 +39,8 @@ pub struct Control {
     pub cancel: Arc<AtomicBool>,
     /// Called with (fraction done 0..1, phase name).
     pub progress: Option<ProgressFn>,
+    /// Called with the world at each recorded sample, if set.
+    pub observer: Option<ObserveFn>,
 }
 
 impl std::fmt::Debug for Control {
@@ -46,6 +53,12 @@ impl Control {
     /// True once cancellation was requested.
     pub fn cancelled(&self) -> bool {
         self.cancel.load(Ordering::Relaxed)
+    }
+    /// Shows the world to the observer, if any: sample `k` of `n` of `phase`.
+    pub fn observe(&self, w: &rodbox_sim::Simulation, phase: &str, k: usize, n: usize) {
+        if let Some(o) = &self.observer {
+            o(w, phase, k, n);
+        }
     }
     /// Reports progress.
     pub fn report(&self, frac: Real, phase: &str) {

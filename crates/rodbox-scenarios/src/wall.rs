@@ -22,8 +22,20 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum BackfillPacking {
-    /// Square lattice (porosity 1 - π/4 = 21.5 %, the ordered packing nearest the paper's 20.7 %).
-    Square,
+    /// Square lattice of spacing d (porosity 1 - π/4 = 21.5 % for equal rods, the ordered packing
+    /// nearest the paper's 20.7 %). Real rods are not exact: the paper's were 6 mm "with a
+    /// precision of 0.1 mm". With `diameter_spread_m > 0` each rod's diameter is drawn uniformly
+    /// from [d − spread, d] and its centre is moved uniformly within its lattice cell (by at most
+    /// (d − d_i)/2 each way, so no two rods overlap); 0 gives the exact lattice, a crystal whose
+    /// columns carry no lateral stress at rest.
+    Square {
+        /// Spread of the rod diameters (m), default 0 (exact lattice).
+        #[serde(default)]
+        diameter_spread_m: Real,
+        /// Seed of the imperfections.
+        #[serde(default)]
+        seed: u64,
+    },
     /// Hexagonal lattice (porosity 9.3 %; rows of `columns` and `columns - 1` rods).
     Hexagonal,
     /// Random packing at a target porosity by radius expansion, then settled under gravity.
@@ -117,6 +129,13 @@ pub struct WallTestSpec {
     /// Passive branch ends at this dH/H.
     #[serde(default = "default_passive_ratio")]
     pub passive_max_ratio: Real,
+    /// Local damping coefficient α of the loading branches (dimensionless, 0..1), default 0.2.
+    /// Settling uses `model.local_damping` (PFC's 0.7 by default: fast to rest). While the wall
+    /// moves, PFC's 0.7 makes the passive K depend on the wall speed even at inertial numbers near
+    /// 1e-4 (K_p peak 6.9 / 4.3 / 3.4 at 5 / 2.5 / 1.25 mm/s, docs/validation.md); at 0.2 the
+    /// result no longer moves with the speed beyond its seed-to-seed scatter.
+    #[serde(default = "default_loading_damping")]
+    pub loading_local_damping: Real,
     /// Friction coefficient of the retaining wall (δ = atan μ); default 0 (smooth).
     #[serde(default)]
     pub wall_friction: Real,
@@ -160,6 +179,9 @@ fn default_active_ratio() -> Real {
 }
 fn default_passive_ratio() -> Real {
     0.10
+}
+fn default_loading_damping() -> Real {
+    0.2
 }
 fn default_bins() -> usize {
     10
@@ -206,6 +228,7 @@ impl WallTestSpec {
         check_range("active_max_ratio", self.active_max_ratio, 1e-5, 0.5, "")?;
         check_range("passive_max_ratio", self.passive_max_ratio, 1e-5, 0.5, "")?;
         check_range("wall_friction", self.wall_friction, 0.0, 10.0, "")?;
+        check_range("loading_local_damping", self.loading_local_damping, 0.0, 1.0, "")?;
         check_range("profile_bins", self.profile_bins as Real, 1.0, 1000.0, "")?;
         check_range("samples", self.samples as Real, 10.0, 100_000.0, "")?;
         check_range("settle_unbalanced_ratio", self.settle_unbalanced_ratio, 1e-8, 1.0, "")?;
@@ -217,6 +240,9 @@ impl WallTestSpec {
                 message: "the wall test needs gravity pointing down (negative y)".into(),
             }
             .into());
+        }
+        if let BackfillPacking::Square { diameter_spread_m, .. } = self.packing {
+            check_range("packing.diameter_spread_m", diameter_spread_m, 0.0, 0.2 * self.diameter, "m")?;
         }
         if let BackfillPacking::Random { porosity, dispersion, .. } = self.packing {
             check_range("packing.porosity", porosity, 0.12, 0.6, "")?;
@@ -326,9 +352,30 @@ const RIGHT: &str = "retaining_wall";
 fn build_disks(spec: &WallTestSpec) -> Result<(Vec<Disk>, Real, String), ScenarioError> {
     let d = spec.diameter;
     Ok(match &spec.packing {
-        BackfillPacking::Square => {
+        BackfillPacking::Square { diameter_spread_m, seed } => {
             let p = rodbox_packing::square(spec.columns, spec.layers, d, Vec2::ZERO);
-            (p.disks, p.porosity, p.porosity_definition)
+            if *diameter_spread_m > 0.0 {
+                use rand::{Rng, SeedableRng};
+                let mut rng = rand_pcg::Pcg64::seed_from_u64(*seed);
+                let mut disks = p.disks;
+                let mut solid = 0.0;
+                for k in &mut disks {
+                    let di = d - diameter_spread_m * rng.gen::<Real>();
+                    let room = 0.5 * (d - di);
+                    k.radius = 0.5 * di;
+                    k.pos += Vec2::new(room * (2.0 * rng.gen::<Real>() - 1.0), room * (2.0 * rng.gen::<Real>() - 1.0));
+                    solid += std::f64::consts::PI * k.radius * k.radius;
+                }
+                let box_area = spec.columns as Real * spec.layers as Real * d * d;
+                (
+                    disks,
+                    1.0 - solid / box_area,
+                    "1 - (rod area) / (columns·d × layers·d), the lattice box; rods of diameters in [d - spread, d]"
+                        .into(),
+                )
+            } else {
+                (p.disks, p.porosity, p.porosity_definition)
+            }
         }
         BackfillPacking::Hexagonal => {
             let p = rodbox_packing::hexagonal(spec.columns, spec.layers, d, HexRows::Alternating, Vec2::ZERO);
@@ -448,6 +495,7 @@ fn run_branch(
     let max_ratio = if active { spec.active_max_ratio } else { spec.passive_max_ratio };
     let sign = if active { 1.0 } else { -1.0 };
     w.set_wall_control(wall, WallControl::Velocity { velocity: Vec2::new(sign * speed, 0.0), omega: 0.0 });
+    w.set_local_damping(spec.loading_local_damping);
     let travel = max_ratio * g.height;
     let total_steps = (travel / speed / w.dt).ceil() as u64;
     let per_sample = (total_steps / spec.samples as u64).max(1);
@@ -476,6 +524,12 @@ fn run_branch(
         let f = fsum / n as Real;
         let ratio = (w.walls[wall].center.x - x0) / g.height;
         curve.push(vec![ratio, g.k_of(f, th), f, resultant_height(&w, wall) / g.height]);
+        ctl.observe(
+            &w,
+            if active { "active" } else { "passive" },
+            curve.rows.len() - 1,
+            total_steps.div_ceil(per_sample) as usize,
+        );
         ctl.report(
             progress.0 + progress.1 * done as Real / total_steps as Real,
             if active { "active" } else { "passive" },
@@ -588,6 +642,7 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
         f0 += w.walls[wall].force.x;
     }
     let k0 = g.k_of(f0 / nwin as Real, th);
+    ctl.observe(&w, "at_rest", 0, 1);
     let k0_profile = profile(&w, wall, height, spec.profile_bins);
     let d = spec.diameter;
     let window = Rect::new(Vec2::new(2.0 * d, 2.0 * d), Vec2::new(width - 2.0 * d, (height - 2.0 * d).max(3.0 * d)));

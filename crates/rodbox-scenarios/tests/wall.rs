@@ -84,7 +84,7 @@ fn example_wall_files_parse() {
 #[test]
 fn ordered_packing_passive_exceeds_random() {
     let mut ordered = small(1);
-    ordered.packing = BackfillPacking::Square;
+    ordered.packing = BackfillPacking::Square { diameter_spread_m: 0.0, seed: 0 };
     ordered.mode = wall::WallMode::Passive;
     let mut random = small(1);
     random.mode = wall::WallMode::Passive;
@@ -93,4 +93,49 @@ fn ordered_packing_passive_exceeds_random() {
     assert!(o.kp_peak.unwrap() > 2.0 * r.kp_peak.unwrap(), "ordered {:?} vs random {:?}", o.kp_peak, r.kp_peak);
     // the exact lattice carries no horizontal stress at rest: K0 = 0 up to rounding
     assert!(o.k0.abs() < 1e-6, "square-lattice K0 = {}", o.k0);
+}
+
+/// An imperfect square lattice (the paper's rods: 6 mm "with a precision of 0.1 mm"): no two rods
+/// overlap, the porosity follows from the drawn diameters, the same seed gives the same packing,
+/// and unlike the exact crystal its columns lean on each other, so the wall carries stress at rest.
+#[test]
+fn imperfect_square_lattice_carries_lateral_stress() {
+    let mut s = small(1);
+    s.packing = BackfillPacking::Square { diameter_spread_m: 1e-4, seed: 3 };
+    s.mode = wall::WallMode::AtRest;
+    let a = wall::run(&s, &Control::default()).unwrap();
+    let b = wall::run(&s, &Control::default()).unwrap();
+    assert_eq!(a.k0.to_bits(), b.k0.to_bits());
+    // diameters uniform in [d - 0.1 mm, d] at spacing d: E[d_i²] = d² - d·s + s²/3
+    let (d, sp) = (0.006_f64, 1e-4_f64);
+    let expect = 1.0 - std::f64::consts::PI / 4.0 * (d * d - d * sp + sp * sp / 3.0) / (d * d);
+    assert!((a.packing_porosity - expect).abs() < 0.002, "porosity {} vs {expect}", a.packing_porosity);
+    // (the exact lattice gives |K0| < 1e-6, see ordered_packing_passive_exceeds_random)
+    assert!(a.k0 > 1e-3, "imperfect lattice K0 = {}", a.k0);
+    let mut bad = s.clone();
+    bad.packing = BackfillPacking::Square { diameter_spread_m: 0.01, seed: 0 };
+    assert!(bad.validate().unwrap_err().to_string().contains("packing.diameter_spread_m"));
+}
+
+/// The observer sees the world at rest once and at every sample of each branch.
+#[test]
+fn observer_sees_every_sample() {
+    use std::sync::{Arc, Mutex};
+    let seen: Arc<Mutex<Vec<(String, usize, usize)>>> = Arc::default();
+    let s2 = seen.clone();
+    let ctl = Control {
+        observer: Some(Arc::new(move |w, phase, k, n| {
+            assert!(!w.is_empty());
+            s2.lock().unwrap().push((phase.to_string(), k, n));
+        })),
+        ..Control::default()
+    };
+    let r = wall::run(&small(1), &ctl).unwrap();
+    let seen = seen.lock().unwrap();
+    assert_eq!(seen.iter().filter(|s| s.0 == "at_rest").count(), 1);
+    for b in &r.branches {
+        let v: Vec<_> = seen.iter().filter(|s| s.0 == b.direction).collect();
+        assert_eq!(v.len(), b.curve.rows.len(), "{}", b.direction);
+        assert!(v.iter().enumerate().all(|(i, s)| s.1 == i && s.2 == v.len()), "{} indices", b.direction);
+    }
 }

@@ -213,7 +213,7 @@ pub fn plan(study: &StudySpec) -> Result<Vec<RunSpec>, StudyError> {
         base.model.dt = None; // rescaled per run from its own masses and stiffnesses
         let mut variants: Vec<(String, u64, BackfillPacking)> = Vec::new();
         if study.ordered {
-            variants.push(("ordered".into(), 0, BackfillPacking::Square));
+            variants.push(("ordered".into(), 0, BackfillPacking::Square { diameter_spread_m: 0.0, seed: 0 }));
         }
         if study.random {
             let (porosity, dispersion) = match base.packing {
