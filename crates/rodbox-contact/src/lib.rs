@@ -20,6 +20,26 @@
 //! * cohesion (off by default): a constant pull-off force `F0` along `-n` while in contact
 //!   (DMT-like), which also raises the Coulomb limit to `μ·(Fn + F0)`.
 //!
+//! ## Hertz-type normal law (off by default, [`NormalSpec::Hertz`])
+//! `Fn = k_h·Un^1.5` with `k_h = kn/sqrt(U_ref)`: the law is given by the stiffness `kn` it has
+//! (as a secant, `Fn/Un`) at a reference overlap `U_ref`, so that it can be compared with Table 1's
+//! kn at the overlaps of a test (choose `U_ref` = the typical overlap, `F_ref/kn`). Softer than the
+//! linear spring below `U_ref`, stiffer above. With `mindlin` (default) the tangential stiffness
+//! scales like the contact width of a Hertz contact, `ks_eff = ks·sqrt(Un/U_ref)` (Mindlin:
+//! `k_t ∝ a ∝ sqrt(Un)`, so the ratio of tangential to normal tangent stiffness stays constant);
+//! the history then stores the tangential spring's force *at the reference stiffness* (`ks·ξ`,
+//! ξ the elastic tangential displacement), so the force `ks_eff·ξ` shrinks as the contact unloads
+//! (Mindlin-Deresiewicz' "rescale"), and never grows out of a spring that was not loaded.
+//!
+//! **Time step.** Beyond `U_max` (default `4·U_ref`) the force continues linearly with the tangent
+//! stiffness it has at `U_max` (C¹), and the tangential stiffness stops growing there. Hence
+//! [`ContactModel::normal_stiffness`] = `1.5·k_h·sqrt(U_max)` and
+//! [`ContactModel::shear_stiffness`] = `ks·sqrt(U_max/U_ref)` bound the tangent stiffnesses at
+//! **every** overlap, and the engine's Gershgorin time-step bound stays safe whatever overlaps
+//! occur (tested: `hertz_stiffness_bounds_every_overlap`). The law is exactly Hertz only while
+//! overlaps stay below `U_max`: pick `U_max` above the largest overlap expected (a dense test at
+//! σ_n has overlaps of order `σ_n·d·t/kn`).
+//!
 //! Forces returned are those acting **on particle j** in the (n, t) frame; the solver applies the
 //! opposite to particle i.
 #![warn(missing_docs)]
@@ -37,6 +57,36 @@ pub enum NormalSpec {
         /// Normal stiffness (N/m).
         kn: Real,
     },
+    /// Hertz-type `Fn = k_h·Un^1.5`, `k_h = kn/sqrt(overlap_ref)` (N/m^1.5), continued linearly
+    /// beyond `overlap_max` (see the crate docs). Walls use the same law (no radius dependence).
+    Hertz {
+        /// Secant stiffness `Fn/Un` at the reference overlap (N/m), comparable with Table 1's kn.
+        kn: Real,
+        /// Reference overlap `U_ref` (m), in (0, 1e-2].
+        overlap_ref: Real,
+        /// Overlap beyond which the force continues linearly (m); default `4·overlap_ref`; must be
+        /// in [overlap_ref, 1].
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        overlap_max: Option<Real>,
+        /// Mindlin-like tangential stiffness `ks·sqrt(Un/overlap_ref)` (default true); false keeps
+        /// the constant ks.
+        #[serde(default = "yes")]
+        mindlin: bool,
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Default `overlap_max` of the Hertz law, in units of `overlap_ref`.
+pub const HERTZ_DEFAULT_MAX_FACTOR: Real = 4.0;
+
+impl NormalSpec {
+    /// The Hertz law with the default `overlap_max` and Mindlin tangential scaling.
+    pub fn hertz(kn: Real, overlap_ref: Real) -> Self {
+        NormalSpec::Hertz { kn, overlap_ref, overlap_max: None, mindlin: true }
+    }
 }
 
 /// The damping slot.
@@ -177,11 +227,18 @@ impl ContactLawSpec {
         self
     }
 
-    /// Normal stiffness (N/m).
+    /// Normal stiffness (N/m): the linear kn, or the Hertz law's secant stiffness at its
+    /// reference overlap.
     pub fn kn(&self) -> Real {
         match self.normal {
-            NormalSpec::Linear { kn } => kn,
+            NormalSpec::Linear { kn } | NormalSpec::Hertz { kn, .. } => kn,
         }
+    }
+
+    /// The stiffest tangent normal stiffness of the law at any overlap (N/m): kn for the linear
+    /// spring, `1.5·k_h·sqrt(U_max)` for Hertz (what the time-step bound and a platen check need).
+    pub fn max_normal_stiffness(&self) -> Real {
+        self.build().normal_stiffness()
     }
 
     /// Shear stiffness (N/m).
@@ -198,9 +255,16 @@ impl ContactLawSpec {
         }
     }
 
-    /// Sets the stiffnesses and friction, keeping the other slots.
+    /// Sets the stiffnesses and friction, keeping the other slots and the kind of normal law
+    /// (a Hertz law keeps its reference and largest overlaps; `kn` is then its reference secant
+    /// stiffness).
     pub fn set_kn_ks_mu(&mut self, kn: Real, ks: Real, mu: Real) {
-        self.normal = NormalSpec::Linear { kn };
+        self.normal = match self.normal {
+            NormalSpec::Linear { .. } => NormalSpec::Linear { kn },
+            NormalSpec::Hertz { overlap_ref, overlap_max, mindlin, .. } => {
+                NormalSpec::Hertz { kn, overlap_ref, overlap_max, mindlin }
+            }
+        };
         self.tangential = TangentialSpec::LinearCoulomb { ks, mu };
     }
 
@@ -208,6 +272,13 @@ impl ContactLawSpec {
     pub fn validate(&self, field: &str) -> Result<(), InputError> {
         match self.normal {
             NormalSpec::Linear { kn } => check_positive(&format!("{field}.normal.kn"), kn, "N/m")?,
+            NormalSpec::Hertz { kn, overlap_ref, overlap_max, .. } => {
+                check_positive(&format!("{field}.normal.kn"), kn, "N/m")?;
+                check_range(&format!("{field}.normal.overlap_ref"), overlap_ref, Real::MIN_POSITIVE, 1e-2, "m")?;
+                if let Some(m) = overlap_max {
+                    check_range(&format!("{field}.normal.overlap_max"), m, overlap_ref, 1.0, "m")?;
+                }
+            }
         }
         match self.tangential {
             TangentialSpec::LinearCoulomb { ks, mu } => {
@@ -319,6 +390,14 @@ pub struct LinearModel {
     pub mu_r: Real,
     /// Cohesive pull-off force (N, 0 = off).
     pub f0: Real,
+    /// Hertz coefficient `k_h = kn/sqrt(U_ref)` (N/m^1.5); 0 = the linear spring.
+    pub kh: Real,
+    /// Hertz: overlap beyond which the force continues linearly (m).
+    pub u_max: Real,
+    /// Hertz: `1/U_ref` (1/m).
+    pub inv_uref: Real,
+    /// Hertz: 1 when the tangential stiffness scales as `sqrt(Un/U_ref)` (Mindlin), else 0.
+    pub mindlin: Real,
 }
 
 impl LinearModel {
@@ -353,7 +432,33 @@ impl LinearModel {
             CohesionSpec::ConstantPull { f0 } => f0,
         };
         let cap_total = if spec.coulomb_cap == CoulombCap::Total { 1.0 } else { 0.0 };
-        Self { kn, ks, mu, an, bn, at, bt, cap_total, mu_r, f0 }
+        let (kh, u_max, inv_uref, mindlin) = match spec.normal {
+            NormalSpec::Linear { .. } => (0.0, 0.0, 0.0, 0.0),
+            NormalSpec::Hertz { kn, overlap_ref, overlap_max, mindlin } => (
+                kn / overlap_ref.sqrt(),
+                overlap_max.unwrap_or(HERTZ_DEFAULT_MAX_FACTOR * overlap_ref),
+                1.0 / overlap_ref,
+                if mindlin { 1.0 } else { 0.0 },
+            ),
+        };
+        Self { kn, ks, mu, an, bn, at, bt, cap_total, mu_r, f0, kh, u_max, inv_uref, mindlin }
+    }
+
+    /// True when the normal slot is the Hertz law.
+    pub fn is_hertz(&self) -> bool {
+        self.kh > 0.0
+    }
+
+    /// Hertz law at overlap `u > 0`: `(Fn elastic, tangent stiffness dFn/dUn, tangential scale
+    /// ks_eff/ks)`, continued linearly beyond `u_max`.
+    #[inline]
+    pub fn hertz_at(&self, u: Real) -> (Real, Real, Real) {
+        let ue = u.min(self.u_max);
+        let sq = ue.sqrt();
+        let kt = 1.5 * self.kh * sq;
+        let fe = self.kh * ue * sq + kt * (u - ue);
+        let s = if self.mindlin > 0.0 { (ue * self.inv_uref).sqrt() } else { 1.0 };
+        (fe, kt, s)
     }
 }
 
@@ -369,25 +474,35 @@ impl ContactModel for LinearModel {
             return ContactOutput::default();
         }
         let sq = c.m_eff.sqrt();
-        let cn = self.an * sq + self.bn * c.m_eff;
-        let ct = self.at * sq + self.bt * c.m_eff;
-        let fe = self.kn * c.overlap;
+        let mut cn = self.an * sq + self.bn * c.m_eff;
+        let mut ct = self.at * sq + self.bt * c.m_eff;
+        let (fe, s) = if self.kh > 0.0 {
+            // Hertz: critical-ratio dashpots follow the local tangent stiffnesses.
+            let (fe, kt, s) = self.hertz_at(c.overlap);
+            cn = self.an * sq * (kt / self.kn).sqrt() + self.bn * c.m_eff;
+            ct = self.at * sq * s.sqrt() + self.bt * c.m_eff;
+            (fe, s)
+        } else {
+            (self.kn * c.overlap, 1.0)
+        };
         let fd = -cn * c.vn;
         let fnorm = fe + fd - self.f0;
         // Coulomb limit: on the elastic force (PFC) or the total compressive force (LAMMPS);
         // cohesion adds its pull-off force to the limit.
         let cap = self.mu * ((fe + self.cap_total * fd).abs() + self.f0);
+        // h.fs is the spring force at the reference stiffness ks; the force is s·h.fs (s = 1 for
+        // the linear law, so these products are exact there).
         let mut fs = h.fs - self.ks * c.vt * dt;
-        let mut ft = fs - ct * c.vt;
+        let mut ft = s * fs - ct * c.vt;
         if ft.abs() > cap {
             ft = cap.copysign(ft);
-            fs = ft + ct * c.vt;
+            fs = (ft + ct * c.vt) / s;
         }
         h.fs = fs;
-        // Rolling resistance: k_r = ks·R̄², |M| <= μ_r·R̄·Fn_elastic.
+        // Rolling resistance: k_r = ks_eff·R̄², |M| <= μ_r·R̄·Fn_elastic.
         let mut mroll = 0.0;
         if self.mu_r > 0.0 {
-            let kr = self.ks * c.r_eff * c.r_eff;
+            let kr = s * self.ks * c.r_eff * c.r_eff;
             let mcap = self.mu_r * c.r_eff * fe;
             let mut m = h.mr - kr * c.w_rel * dt;
             if m.abs() > mcap {
@@ -403,15 +518,34 @@ impl ContactModel for LinearModel {
         if overlap <= 0.0 {
             return 0.0;
         }
+        if self.kh > 0.0 {
+            // ∫ Fn dUn of the Hertz law (and its linear continuation), plus ½·ks_eff·ξ².
+            let ue = overlap.min(self.u_max);
+            let sq = ue.sqrt();
+            let x = overlap - ue;
+            let en = 0.4 * self.kh * ue * ue * sq + self.kh * ue * sq * x + 0.75 * self.kh * sq * x * x;
+            let (_, _, s) = self.hertz_at(overlap);
+            return en + 0.5 * s * h.fs * h.fs / self.ks;
+        }
         0.5 * self.kn * overlap * overlap + 0.5 * h.fs * h.fs / self.ks
     }
 
+    /// The largest tangent normal stiffness at any overlap: kn, or `1.5·k_h·sqrt(U_max)` for Hertz.
     fn normal_stiffness(&self) -> Real {
-        self.kn
+        if self.kh > 0.0 {
+            1.5 * self.kh * self.u_max.sqrt()
+        } else {
+            self.kn
+        }
     }
 
+    /// The largest tangential stiffness at any overlap: ks, or `ks·sqrt(U_max/U_ref)` (Mindlin).
     fn shear_stiffness(&self) -> Real {
-        self.ks
+        if self.kh > 0.0 && self.mindlin > 0.0 {
+            self.ks * (self.u_max * self.inv_uref).sqrt()
+        } else {
+            self.ks
+        }
     }
 }
 
@@ -481,7 +615,200 @@ mod tests {
         assert!((o.fnorm - (1e7 * 1e-9 + cn)).abs() < 1e-9);
     }
 
+    /// Two equal disks colliding head on, integrated by velocity Verlet with the law itself:
+    /// returns (contact time, |restitution|, largest relative energy drift during the contact).
+    fn collide(law: &LinearModel, v: Real) -> (Real, Real, Real) {
+        let (m, r) = (4.58e-3, 3e-3);
+        let m_eff = 0.5 * m;
+        let (kh, u_max) = (law.kh, law.u_max);
+        // analytic Hertz contact time, for the step
+        let dmax = (1.25 * m_eff * v * v / kh).powf(0.4);
+        assert!(dmax < u_max, "the test must stay in the Hertz range");
+        let dt = 2.943 * dmax / v / 4000.0;
+        let (mut x1, mut x2, mut v1, mut v2) = (0.0, 2.0 * r + 1e-7, 0.5 * v, -0.5 * v);
+        let mut h = History::default();
+        let force = |x1: Real, x2: Real, v1: Real, v2: Real, h: &mut History| {
+            let c =
+                ContactInput { overlap: 2.0 * r - (x2 - x1), vn: v2 - v1, vt: 0.0, w_rel: 0.0, m_eff, r_eff: 0.5 * r };
+            (law.force(&c, h, dt).fnorm, c.overlap)
+        };
+        let e0 = 0.5 * m * (v1 * v1 + v2 * v2);
+        let (mut f, mut ov) = force(x1, x2, v1, v2, &mut h);
+        let (mut t, mut t_in, mut t_out, mut drift) = (0.0, None, None, 0.0f64);
+        let mut ov_prev = ov;
+        for _ in 0..200_000 {
+            v1 -= 0.5 * dt * f / m;
+            v2 += 0.5 * dt * f / m;
+            x1 += dt * v1;
+            x2 += dt * v2;
+            (f, ov) = force(x1, x2, v1, v2, &mut h);
+            v1 -= 0.5 * dt * f / m;
+            v2 += 0.5 * dt * f / m;
+            t += dt;
+            if ov > 0.0 && ov_prev <= 0.0 {
+                t_in = Some(t - dt * ov / (ov - ov_prev));
+            }
+            if ov <= 0.0 && ov_prev > 0.0 {
+                t_out = Some(t - dt * ov / (ov - ov_prev));
+                break;
+            }
+            if ov > 0.0 {
+                let e = 0.5 * m * (v1 * v1 + v2 * v2) + law.elastic_energy(ov, &h);
+                drift = drift.max((e - e0).abs() / e0);
+            }
+            ov_prev = ov;
+        }
+        let tc = t_out.expect("separated") - t_in.expect("touched");
+        (tc, (v2 - v1).abs() / v, drift)
+    }
+
+    #[test]
+    fn hertz_collision_time_restitution_and_energy() {
+        let law = ContactLawSpec { normal: NormalSpec::hertz(10.35e6, 5e-6), ..ContactLawSpec::default() }.build();
+        let m_eff = 0.5 * 4.58e-3;
+        let mut times = Vec::new();
+        for v in [0.05, 0.2, 0.8] {
+            let (tc, e, drift) = collide(&law, v);
+            // t_c = 2·δmax/v·∫0^1 (1 − x^2.5)^-1/2 dx = 2.9432·δmax/v, δmax = (5 m v²/(4 k_h))^0.4
+            let analytic = 2.94325 * (1.25 * m_eff * v * v / law.kh).powf(0.4) / v;
+            assert!((tc / analytic - 1.0).abs() < 2e-3, "v {v}: t_c {tc:.4e} vs {analytic:.4e}");
+            assert!((e - 1.0).abs() < 1e-4, "restitution {e} at v {v}");
+            assert!(drift < 1e-5, "energy drift {drift:.2e} at v {v}");
+            times.push((v, tc));
+        }
+        // t_c ∝ v^(-1/5): over a factor 16 of speed the time drops by 16^0.2 = 1.741
+        let slope = (times[2].1 / times[0].1).ln() / (times[2].0 / times[0].0).ln();
+        assert!((slope + 0.2).abs() < 2e-3, "exponent {slope}");
+    }
+
+    #[test]
+    fn hertz_secant_at_reference_and_linear_continuation() {
+        let s = ContactLawSpec { normal: NormalSpec::hertz(1e7, 1e-5), ..ContactLawSpec::default() };
+        let m = s.build();
+        let (fe, kt, sc) = m.hertz_at(1e-5);
+        assert!((fe / 1e-5 - 1e7).abs() < 1e-3, "secant {}", fe / 1e-5);
+        assert!((kt - 1.5e7).abs() < 1e-3 && (sc - 1.0).abs() < 1e-12);
+        // half the reference overlap: force (1/2)^1.5 of the reference force
+        let (fh, _, sh) = m.hertz_at(5e-6);
+        assert!((fh / 100.0 - 0.5f64.powf(1.5)).abs() < 1e-12 && (sh - 0.5f64.sqrt()).abs() < 1e-12);
+        // beyond U_max = 4e-5 the force grows linearly with the tangent stiffness at U_max
+        let (f1, k1, _) = m.hertz_at(4e-5);
+        let (f2, k2, s2) = m.hertz_at(6e-5);
+        assert!((k1 - k2).abs() < 1e-6 && ((f2 - f1) / 2e-5 - k1).abs() < 1e-3 * k1 && (s2 - 2.0).abs() < 1e-12);
+        assert_eq!(s.kn(), 1e7);
+        assert!((s.max_normal_stiffness() - 3e7).abs() < 1e-3);
+    }
+
+    #[test]
+    fn hertz_stiffness_bounds_every_overlap() {
+        for (uref, umax, mindlin) in [(1e-6, None, true), (5e-6, Some(2e-5), false), (2e-6, Some(2e-6), true)] {
+            let s = ContactLawSpec {
+                normal: NormalSpec::Hertz { kn: 1e7, overlap_ref: uref, overlap_max: umax, mindlin },
+                ..ContactLawSpec::default()
+            };
+            let m = s.build();
+            let (kn_max, ks_max) = (m.normal_stiffness(), m.shear_stiffness());
+            let mut u: Real = 1e-10;
+            while u < 1e-3 {
+                let du = u * 1e-6;
+                let k = (m.hertz_at(u + du).0 - m.hertz_at(u).0) / du;
+                assert!(k <= kn_max * (1.0 + 1e-5), "tangent {k:.4e} > bound {kn_max:.4e} at {u:.2e}");
+                assert!(m.ks * m.hertz_at(u).2 <= ks_max * (1.0 + 1e-12));
+                u *= 1.05;
+            }
+        }
+    }
+
+    #[test]
+    fn hertz_mindlin_tangential_scales_and_unloads() {
+        let s = ContactLawSpec { normal: NormalSpec::hertz(1e7, 1e-5), ..ContactLawSpec::linear(1e7, 2e6, 0.5) };
+        let m = s.build();
+        let dt = 1e-6;
+        // same tangential displacement at a quarter of the reference overlap: half the force
+        let (mut h1, mut h2) = (History::default(), History::default());
+        let a = m.force(&input(1e-5, 0.0, 1e-3), &mut h1, dt).ft;
+        let b = m.force(&input(2.5e-6, 0.0, 1e-3), &mut h2, dt).ft;
+        assert!((b / a - 0.5).abs() < 1e-12, "{a} {b}");
+        assert!((a + 2e6 * 1e-3 * dt).abs() < 1e-12);
+        // unloading the normal overlap with no tangential motion lowers the tangential force
+        let c = m.force(&input(2.5e-6, 0.0, 0.0), &mut h1, dt).ft;
+        assert!((c / a - 0.5).abs() < 1e-12);
+        // the friction cone holds
+        let mut h = History::default();
+        for _ in 0..10_000 {
+            let o = m.force(&input(2.5e-6, 0.0, 1e-1), &mut h, dt);
+            assert!(o.ft.abs() <= 0.5 * m.hertz_at(2.5e-6).0 * (1.0 + 1e-12));
+        }
+    }
+
+    #[test]
+    fn hertz_spec_serde_round_trip_and_defaults() {
+        let s = ContactLawSpec {
+            normal: NormalSpec::Hertz { kn: 1e7, overlap_ref: 4e-6, overlap_max: Some(3e-5), mindlin: false },
+            ..ContactLawSpec::default()
+        };
+        let j = serde_json::to_string(&s).unwrap();
+        assert_eq!(serde_json::from_str::<ContactLawSpec>(&j).unwrap(), s);
+        let t: ContactLawSpec = serde_json::from_str(
+            r#"{"normal": {"model": "hertz", "kn": 1e7, "overlap_ref": 5e-6},
+                "tangential": {"model": "linear_coulomb", "ks": 2e6, "mu": 0.4}}"#,
+        )
+        .unwrap();
+        assert_eq!(t.normal, NormalSpec::hertz(1e7, 5e-6));
+        assert!(serde_json::from_str::<ContactLawSpec>(
+            r#"{"normal": {"model": "hertz", "kn": 1e7, "overlap": 5e-6}, "tangential": {"model": "linear_coulomb", "ks": 2e6, "mu": 0.4}}"#
+        )
+        .is_err());
+        // stiffness changes keep the Hertz law and its overlaps
+        let mut u = s;
+        u.set_kn_ks_mu(2e7, 1e6, 0.3);
+        assert_eq!(u.normal, NormalSpec::Hertz { kn: 2e7, overlap_ref: 4e-6, overlap_max: Some(3e-5), mindlin: false });
+    }
+
+    #[test]
+    fn hertz_bad_values_name_field_value_and_range() {
+        let bad = |normal: NormalSpec| {
+            ContactLawSpec { normal, ..ContactLawSpec::default() }.validate("material.contact").unwrap_err().to_string()
+        };
+        let e = bad(NormalSpec::hertz(1e7, -1e-6));
+        assert!(
+            e.contains("material.contact.normal.overlap_ref") && e.contains("-0.000001") && e.contains("0.01"),
+            "{e}"
+        );
+        let e = bad(NormalSpec::hertz(0.0, 1e-6));
+        assert!(e.contains("material.contact.normal.kn") && e.contains("> 0"), "{e}");
+        let e = bad(NormalSpec::Hertz { kn: 1e7, overlap_ref: 1e-5, overlap_max: Some(1e-6), mindlin: true });
+        assert!(e.contains("material.contact.normal.overlap_max") && e.contains("0.00001"), "{e}");
+        assert!(bad(NormalSpec::hertz(1e7, Real::NAN)).contains("overlap_ref"));
+    }
+
     proptest! {
+        #[test]
+        fn hertz_friction_cone_and_zero_out_of_contact(
+            steps in proptest::collection::vec((-2e-5f64..6e-5, -1.0f64..1.0, -1.0f64..1.0), 1..200),
+            mu in 0.0f64..2.0, beta in 0.0f64..1.0, total in any::<bool>(), mindlin in any::<bool>(),
+        ) {
+            let mut s = ContactLawSpec::linear(1e7, 2e6, mu).with_damping(DampingSpec::CriticalRatio { normal: beta, tangential: beta });
+            s.normal = NormalSpec::Hertz { kn: 1e7, overlap_ref: 1e-5, overlap_max: None, mindlin };
+            if total { s.coulomb_cap = CoulombCap::Total; }
+            let m = s.build();
+            let mut h = History::default();
+            for (ov, vn, vt) in steps {
+                let c = input(ov, vn, vt);
+                let o = m.force(&c, &mut h, 1e-6);
+                if ov <= 0.0 {
+                    prop_assert_eq!(o, ContactOutput::default());
+                    prop_assert_eq!(h, History::default());
+                } else {
+                    let (fe, kt, _) = m.hertz_at(ov);
+                    let fd = -2.0 * beta * (c.m_eff * kt).sqrt() * vn;
+                    let fcap = if total { (fe + fd).abs() } else { fe };
+                    prop_assert!(o.ft.abs() <= mu * fcap * (1.0 + 1e-9) + 1e-300);
+                    prop_assert!(h.fs.is_finite());
+                }
+            }
+        }
+
         #[test]
         fn friction_cone_and_zero_out_of_contact(
             steps in proptest::collection::vec((-2e-5f64..2e-5, -1.0f64..1.0, -1.0f64..1.0), 1..200),

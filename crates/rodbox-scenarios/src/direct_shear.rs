@@ -51,6 +51,20 @@
 //! Note that [`SimSpec`]'s own default gravity is (0, -9.81): a scenario file that writes a
 //! `model` object should give `gravity` explicitly.
 //!
+//! ## End friction (off by default)
+//! The rods of an analog soil stand between two side plates (glass or acrylic) that hold them in
+//! their plane; their ends rub on the plates. [`DsEndFriction`] `{ mu, lateral_ratio }` presses the
+//! rod ends on the plates with `lateral_ratio·σ_n` (the side plates carry a lateral stress that the
+//! normal stress induces, as a K-type ratio), so the engine's [`rodbox_sim::EndFriction`] acts with
+//! `mu` and `pressure_pa = lateral_ratio·σ_n` at each normal stress: a Coulomb force of at most
+//! `mu·lateral_ratio·σ_n·2πr²` per rod, proportional to the normal stress. It is not part of the
+//! contact forces, so the shear stress measured on the upper half does not include what the plates
+//! carry (as in a lab rig whose load cell acts on the box halves only); the plates' share shows as
+//! `shear_stress_lower_kpa − shear_stress_kpa`. With PFC local damping α the lower half must push
+//! up to `1/(1 − α)` times the plates' friction to keep rods sliding (the engine's local damping
+//! acts on the contact force, which the end friction is not part of): measured 17.6 kPa at α = 0
+//! and 61 kPa at α = 0.7 for a 24.4 kPa cap (test `end_friction_is_carried_by_the_plates_and_bounded_by_the_cap`).
+//!
 //! ## Damping
 //! PFC's local damping α = 0.7 throughout (`model.local_damping`, the paper used PFC2D and its
 //! default), no contact dashpots by default; the platen itself is undamped.
@@ -198,10 +212,31 @@ pub struct DirectShearSpec {
     /// ([`ShearTest::snapshots`]); default none. The settled positions are always stored.
     #[serde(default)]
     pub snapshot_displacements_mm: Vec<Real>,
+    /// Friction of the rod ends on the side plates, proportional to the normal stress; default off.
+    /// When given, it replaces `model.end_friction` at each normal stress.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end_friction: Option<DsEndFriction>,
     /// Material, damping and time step; default Table 1 (2702 kg/m³, t = 0.06 m,
     /// kn = 10.35 MN/m, ks = 1.95 MN/m, μ = tan 20.9°), local damping 0.7, **no gravity**.
     #[serde(default = "default_model")]
     pub model: SimSpec,
+}
+
+/// Rod-end friction on the side plates of the box (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DsEndFriction {
+    /// Friction coefficient of rod end on plate μ_end (dimensionless, 0..10).
+    pub mu: Real,
+    /// Pressure of the rod ends on the plates as a fraction of the normal stress (0..10).
+    pub lateral_ratio: Real,
+}
+
+impl DsEndFriction {
+    /// The engine's end friction at normal stress `sigma_kpa`: pressure `lateral_ratio·σ_n`.
+    pub fn at(&self, sigma_kpa: Real) -> rodbox_sim::EndFriction {
+        rodbox_sim::EndFriction { mu: self.mu, pressure_pa: self.lateral_ratio * sigma_kpa * 1e3 }
+    }
 }
 
 fn paper_stresses() -> Vec<Real> {
@@ -270,6 +305,7 @@ impl Default for DirectShearSpec {
             record_interval_m: record(),
             consolidation: Consolidation::default(),
             snapshot_displacements_mm: Vec::new(),
+            end_friction: None,
             model: default_model(),
         }
     }
@@ -451,6 +487,10 @@ impl DirectShearSpec {
         check_range("consolidation.drag_duration_s", c.drag_duration_s, 0.0, 100.0, "s")?;
         check_range("consolidation.settle_duration_s", c.settle_duration_s, 0.0, 100.0, "s")?;
         check_range("consolidation.reference_duration_s", c.reference_duration_s, 0.0, 100.0, "s")?;
+        if let Some(e) = &self.end_friction {
+            check_range("end_friction.mu", e.mu, 0.0, 10.0, "")?;
+            check_range("end_friction.lateral_ratio", e.lateral_ratio, 0.0, 10.0, "")?;
+        }
         self.model.validate().map_err(|e| with_prefix(e, "model."))?;
         Ok(())
     }
@@ -630,10 +670,15 @@ fn run_one(
     let top = disks.iter().map(|d| d.pos.y + d.radius).fold(Real::NEG_INFINITY, Real::max);
     let d_mean = 2.0 * disks.iter().map(|d| d.radius).sum::<Real>() / disks.len() as Real;
     let walls = walls(spec, w, split, top, d_mean, force);
-    let mut world = Simulation::new(spec.model, disks, &walls)?;
+    let mut model = spec.model;
+    if let Some(e) = &spec.end_friction {
+        model.end_friction = e.at(sigma_kpa);
+    }
+    let mut world = Simulation::new(model, disks, &walls)?;
     let dt = world.dt;
     // the platen on the top row is a mass on springs; refuse a platen too light for the time step
-    let kn = spec.model.material.contact.kn();
+    // (with the stiffest tangent stiffness of the law: kn, or a Hertz law's bound)
+    let kn = spec.model.material.contact.max_normal_stiffness();
     let top_rods = disks.iter().filter(|d| d.pos.y + d.radius > top - d_mean).count().max(1) as Real;
     let omega_p = (top_rods * kn / spec.platen_mass_kg).sqrt();
     if dt * omega_p > 1.0 {

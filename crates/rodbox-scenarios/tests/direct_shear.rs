@@ -144,6 +144,65 @@ fn reduced_run_peaks_softens_and_dilates() {
     assert!(mc.c_kpa.abs() < 0.1 * 108.96 * mc.phi_deg.to_radians().tan(), "{mc:?}");
 }
 
+/// One stress, short consolidation and 0.6 mm of shear (well under a second in the test profile).
+fn short() -> DirectShearSpec {
+    let mut s = DirectShearSpec {
+        normal_stresses_kpa: vec![108.96],
+        shear_displacement_m: 0.0006,
+        shear_speed_m_per_s: 0.01,
+        gap_m: 0.001,
+        ..Default::default()
+    };
+    s.consolidation.drag_duration_s = 0.03;
+    s.consolidation.settle_duration_s = 0.01;
+    s.consolidation.reference_duration_s = 0.004;
+    s
+}
+
+/// Mean over the shearing rows of (force on the lower half − force on the upper half)/(W·t):
+/// what the side plates carry when the rod ends rub on them (kPa).
+fn plate_share_kpa(r: &DirectShearResult) -> f64 {
+    let t = &r.tests[0];
+    let up = t.curve.column("shear_stress_kpa").unwrap();
+    let lo = t.curve.column("shear_stress_lower_kpa").unwrap();
+    let d: Vec<f64> = lo.iter().zip(&up).skip(1).map(|(l, u)| l - u).collect();
+    d.iter().sum::<f64>() / d.len() as f64
+}
+
+/// End friction on the side plates: off by default; when on, the plates carry part of the shear
+/// force (the lower half pushes harder than the upper half receives), never more than the sum of
+/// the rods' caps `mu·lateral_ratio·σ_n·2πr²` over W·t, and the pressure follows σ_n. With PFC
+/// local damping α the bound is `cap/(1 − α)`: the engine damps the contact force of a rod that
+/// slides steadily against the plates (the end friction is not part of the force local damping
+/// sees), so the lower half must push 1/(1 − α) times harder to keep it moving.
+#[test]
+fn end_friction_is_carried_by_the_plates_and_bounded_by_the_cap() {
+    use rodbox_scenarios::direct_shear::DsEndFriction;
+    let s: DirectShearSpec = serde_json::from_str("{}").unwrap();
+    assert_eq!(s.end_friction, None);
+    let e = DsEndFriction { mu: 0.5, lateral_ratio: 0.5 };
+    assert_eq!(e.at(108.96).pressure_pa, 0.5 * 108.96e3);
+    let (disks, w, _) = short().geometry().unwrap();
+    let cap: f64 = disks.iter().map(|d| e.at(108.96).force_cap(d.radius)).sum::<f64>() / (w * 0.06) * 1e-3;
+    let off = plate_share_kpa(&run(&short(), &Control::default()).unwrap());
+    assert!(off.abs() < 0.02 * cap, "without end friction the halves balance: {off}");
+    for alpha in [0.0, 0.7] {
+        let mut s = DirectShearSpec { end_friction: Some(e), ..short() };
+        s.model.local_damping = alpha;
+        let on = plate_share_kpa(&run(&s, &Control::default()).unwrap());
+        eprintln!("alpha {alpha}: plate share off {off:.3} kPa, on {on:.3} kPa, cap {cap:.2} kPa");
+        assert!(
+            on > 0.1 * cap && on <= 1.05 * cap / (1.0 - alpha),
+            "alpha {alpha}: plate share {on} kPa, cap {cap} kPa"
+        );
+    }
+    let e = DirectShearSpec { end_friction: Some(DsEndFriction { mu: -0.1, lateral_ratio: 0.5 }), ..short() }
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("end_friction.mu") && e.contains("-0.1"), "{e}");
+}
+
 #[test]
 fn cancel_returns_partial() {
     let calls = Arc::new(AtomicUsize::new(0));
