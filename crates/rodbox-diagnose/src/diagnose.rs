@@ -5,7 +5,7 @@ use crate::recording::Recording;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
-use rodbox_contact::{CohesionSpec, RollingSpec};
+use rodbox_contact::{CohesionSpec, NormalSpec, RollingSpec};
 use rodbox_core::{Disk, Vec2};
 use rodbox_scenarios::direct_shear::{self, DirectShearSpec};
 use rodbox_scenarios::{Control, ScenarioError};
@@ -38,6 +38,19 @@ pub enum Candidate {
     RollingResistance,
     /// Friction of the box walls and the platen (`wall_friction`).
     WallFriction,
+    /// Friction of the rod ends on the side plates, proportional to the normal stress
+    /// (`DsEndFriction { mu, lateral_ratio: 1 }`): the magnitude is the product μ_end·λ (the cap per
+    /// rod is `μ_end·λ·σ_n·2πr²`; only the product is identifiable).
+    EndFriction,
+    /// Hertz-type normal law (`NormalSpec::Hertz` with Mindlin tangential scaling): the magnitude
+    /// is the reference contact force F_ref (N) at which the Hertz law has the scenario's kn as its
+    /// secant stiffness (`overlap_ref = F_ref/kn`): stiffer than the linear law above F_ref,
+    /// softer below.
+    HertzContact,
+    /// Size dispersion of the rods: each diameter is `d·(1 − δ·u)`, u uniform in [0, 1) (seeded
+    /// with the packing perturbation), positions kept (no new overlaps; consolidation closes the
+    /// gaps); the magnitude is δ.
+    SizeDispersion,
 }
 
 impl Candidate {
@@ -47,6 +60,49 @@ impl Candidate {
             Candidate::Cohesion => "cohesion",
             Candidate::RollingResistance => "rolling_resistance",
             Candidate::WallFriction => "wall_friction",
+            Candidate::EndFriction => "end_friction",
+            Candidate::HertzContact => "hertz_contact",
+            Candidate::SizeDispersion => "size_dispersion",
+        }
+    }
+    /// Every candidate the diagnosis can fit.
+    pub fn all() -> Vec<Candidate> {
+        vec![
+            Candidate::Cohesion,
+            Candidate::RollingResistance,
+            Candidate::WallFriction,
+            Candidate::EndFriction,
+            Candidate::HertzContact,
+            Candidate::SizeDispersion,
+        ]
+    }
+    /// The magnitude of this candidate in `p`.
+    pub fn magnitude(self, p: &Params) -> f64 {
+        match self {
+            Candidate::Cohesion => p.cohesion_f0,
+            Candidate::RollingResistance => p.rolling_mu_r,
+            Candidate::WallFriction => p.wall_friction,
+            Candidate::EndFriction => p.end_friction,
+            Candidate::HertzContact => p.hertz_f_ref,
+            Candidate::SizeDispersion => p.dispersion,
+        }
+    }
+    /// A test that separates this candidate from `other` when the data cannot tell them apart.
+    pub fn separating_test(self, other: Candidate) -> &'static str {
+        use Candidate::*;
+        let pair = |a: Candidate, b: Candidate| (self == a && other == b) || (self == b && other == a);
+        if pair(EndFriction, WallFriction) {
+            "rerun with lubricated (or removed) side plates: end friction goes, wall friction stays; or a retaining-wall test, where wall friction sets the wall force directly"
+        } else if self == Cohesion || other == Cohesion {
+            "a test at a lower normal stress (e.g. 10 kPa): a pull-off force gives an intercept that does not shrink with σ_n"
+        } else if self == HertzContact || other == HertzContact {
+            "an unload-reload cycle at two normal stresses: the Hertz contact stiffness grows as σ_n^(1/3), the linear one does not"
+        } else if pair(RollingResistance, SizeDispersion) {
+            "measure the rod diameters, or track rod rotations (rolling resistance stops them, dispersion does not)"
+        } else if self == EndFriction || other == EndFriction {
+            "a test with another side-plate pressure (clamping), which scales end friction alone"
+        } else {
+            "another normal stress (e.g. 54.48 kPa) and a rerun at half the shear speed"
         }
     }
     /// Parameter name and unit.
@@ -55,6 +111,9 @@ impl Candidate {
             Candidate::Cohesion => ("f0", "N per contact"),
             Candidate::RollingResistance => ("mu_r", "-"),
             Candidate::WallFriction => ("mu_wall", "-"),
+            Candidate::EndFriction => ("mu_end_times_lateral_ratio", "-"),
+            Candidate::HertzContact => ("f_ref", "N"),
+            Candidate::SizeDispersion => ("dispersion", "-"),
         }
     }
     /// Default magnitude grid (physically plausible range).
@@ -63,6 +122,12 @@ impl Candidate {
             Candidate::Cohesion => vec![1.0, 2.5, 5.0, 10.0, 20.0],
             Candidate::RollingResistance => vec![0.02, 0.05, 0.1, 0.2, 0.4],
             Candidate::WallFriction => vec![0.05, 0.15, 0.3, 0.5],
+            // aluminium on glass/acrylic μ_end 0.2-0.6 times a plate pressure of 0.1-1 σ_n
+            Candidate::EndFriction => vec![0.02, 0.05, 0.1, 0.2, 0.5],
+            // the contact forces of the paper's tests are ~5-100 N (σ_n·d·t = 10-80 N)
+            Candidate::HertzContact => vec![3.0, 10.0, 30.0, 100.0, 300.0],
+            // machined rods (< 1 %) to deliberately mixed sizes (20 %)
+            Candidate::SizeDispersion => vec![0.005, 0.01, 0.02, 0.05, 0.1, 0.2],
         }
     }
 }
@@ -80,14 +145,41 @@ pub struct Params {
     pub wall_friction: f64,
     /// Factor on the shear speed (1 = as the scenario; 0.5 = the rate check).
     pub speed_factor: f64,
+    /// End friction μ_end·λ (side-plate pressure λ·σ_n); 0 = the scenario's end friction.
+    #[serde(default)]
+    pub end_friction: f64,
+    /// Hertz law reference force F_ref (N), `overlap_ref = F_ref/kn`; 0 = the scenario's law.
+    #[serde(default)]
+    pub hertz_f_ref: f64,
+    /// Size dispersion δ (diameters `d·(1 − δ·u)`); 0 = the packing as given.
+    #[serde(default)]
+    pub dispersion: f64,
 }
 
 impl Params {
-    fn with(mut self, c: Candidate, m: f64) -> Self {
+    /// The base model: friction `mu`, the scenario's wall friction, nothing else added.
+    pub fn base(mu: f64, wall_friction: f64) -> Self {
+        Self {
+            mu,
+            cohesion_f0: 0.0,
+            rolling_mu_r: 0.0,
+            wall_friction,
+            speed_factor: 1.0,
+            end_friction: 0.0,
+            hertz_f_ref: 0.0,
+            dispersion: 0.0,
+        }
+    }
+
+    /// The same parameters with candidate `c` at magnitude `m`.
+    pub fn with(mut self, c: Candidate, m: f64) -> Self {
         match c {
             Candidate::Cohesion => self.cohesion_f0 = m,
             Candidate::RollingResistance => self.rolling_mu_r = m,
             Candidate::WallFriction => self.wall_friction = m,
+            Candidate::EndFriction => self.end_friction = m,
+            Candidate::HertzContact => self.hertz_f_ref = m,
+            Candidate::SizeDispersion => self.dispersion = m,
         }
         self
     }
@@ -112,7 +204,7 @@ pub struct DiagnoseConfig {
     pub mu_range: [f64; 2],
     /// Golden-section iterations for μ (default 8).
     pub golden_iters: usize,
-    /// Candidates tried (default cohesion, rolling resistance, wall friction).
+    /// Candidates tried (default all: [`Candidate::all`]).
     pub candidates: Vec<Candidate>,
     /// Factors on the base μ tried with each candidate magnitude (default 0.8, 1, 1.25).
     pub mu_factors: Vec<f64>,
@@ -139,7 +231,7 @@ impl Default for DiagnoseConfig {
             jitter_d: 1e-4,
             mu_range: [0.1, 1.0],
             golden_iters: 8,
-            candidates: vec![Candidate::Cohesion, Candidate::RollingResistance, Candidate::WallFriction],
+            candidates: Candidate::all(),
             mu_factors: vec![0.8, 1.0, 1.25],
             refine_iters: 3,
             model_tolerance: 0.02,
@@ -220,7 +312,9 @@ pub struct CandidateResult {
     pub unit: String,
     /// Fitted magnitude.
     pub value: f64,
-    /// Range where the fitted loss (profiled over μ) is below its minimum + 1.
+    /// Interval of the magnitude: the profile loss (min over μ) below `min + max(1, χ²/dof)` (a
+    /// Δχ² of 1 scaled by the fit's reduced chi-square), widened to the search's resolution (half
+    /// the log-spacing to the evaluated neighbours of the best point).
     pub interval: [f64; 2],
     /// μ fitted jointly.
     pub mu: f64,
@@ -238,6 +332,22 @@ pub struct CandidateResult {
     pub bic: [f64; 2],
     /// Accepted as the missing physics.
     pub accepted: bool,
+    /// (Best candidate only) other candidates whose losses are within the noise of this one's.
+    #[serde(default)]
+    pub indistinguishable_from: Vec<Indistinguishable>,
+}
+
+/// A candidate the data cannot tell apart from the best one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Indistinguishable {
+    /// The other candidate.
+    pub name: String,
+    /// Its total loss (fitted + held out) minus the best's.
+    pub loss_difference: f64,
+    /// Standard error of that difference under a 1-sd change of the data.
+    pub se: f64,
+    /// The test that would separate the two.
+    pub separating_test: String,
 }
 
 /// A parameter of the final model.
@@ -330,7 +440,8 @@ pub struct Diagnosis {
     pub intercept_kpa: [f64; 2],
     /// Notes on the rig (mismatches that the rig, not the particles, likely causes).
     pub rig_notes: Vec<String>,
-    /// One of `none`, `cohesion`, `rolling_resistance`, `wall_friction`, `rate`.
+    /// One of `none`, `cohesion`, `rolling_resistance`, `wall_friction`, `end_friction`,
+    /// `hertz_contact`, `size_dispersion`, `rate`.
     pub missing_physics: String,
     /// Parameters of the final model with intervals.
     pub fitted: Vec<FittedParameter>,
@@ -377,7 +488,9 @@ pub fn perturbed_spec(
         .map(|k| {
             let dx = amp * (rng.gen::<f64>() * 2.0 - 1.0);
             let dy = amp * (rng.gen::<f64>() * 2.0 - 1.0);
-            Disk::at_rest(k.pos + Vec2::new(dx, dy), k.radius)
+            // size dispersion shrinks only, so the given packing gains no overlap
+            let shrink = if p.dispersion > 0.0 { 1.0 - p.dispersion * rng.gen::<f64>() } else { 1.0 };
+            Disk::at_rest(k.pos + Vec2::new(dx, dy), k.radius * shrink)
         })
         .collect();
     s.packing_disks = Some(disks);
@@ -398,6 +511,12 @@ pub fn perturbed_spec(
     c.cohesion =
         if p.cohesion_f0 > 0.0 { CohesionSpec::ConstantPull { f0: p.cohesion_f0 } } else { CohesionSpec::None };
     c.rolling = if p.rolling_mu_r > 0.0 { RollingSpec::Linear { mu_r: p.rolling_mu_r } } else { RollingSpec::None };
+    if p.hertz_f_ref > 0.0 {
+        c.normal = NormalSpec::hertz(kn, p.hertz_f_ref / kn);
+    }
+    if p.end_friction > 0.0 {
+        s.end_friction = Some(direct_shear::DsEndFriction { mu: p.end_friction, lateral_ratio: 1.0 });
+    }
     s
 }
 
@@ -566,6 +685,50 @@ fn best_and_interval(mut pts: Vec<(f64, f64)>) -> (f64, f64, [f64; 2]) {
     (xb, fb, [lo, hi])
 }
 
+/// Best point of a profile `(x > 0, loss)` and its interval: where the loss, interpolated linearly
+/// in ln x between evaluated points, is below `min + max(1, min/dof)` (Δχ² = 1 scaled by the
+/// reduced chi-square, so that a fit whose residuals exceed their sd gets a proportionally wider
+/// interval), widened to at least the search's resolution: the log-midpoints to the evaluated
+/// neighbours of the best point (a grid cannot locate a minimum better than that). At the edge
+/// of the evaluated range the interval extends to the edge point.
+pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64) -> (f64, f64, [f64; 2]) {
+    pts.retain(|p| p.0 > 0.0 && p.1.is_finite());
+    if pts.is_empty() {
+        return (f64::NAN, f64::NAN, [f64::NAN, f64::NAN]);
+    }
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12 * a.0.abs().max(1.0));
+    let (ib, &(xb, fb)) = pts.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).expect("points");
+    let thr = fb + (fb / dof.max(1.0)).max(1.0);
+    let lx: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
+    let mut lo = lx[ib];
+    let mut i = ib;
+    while i > 0 {
+        let (f0, f1) = (pts[i - 1].1, pts[i].1);
+        if f0 > thr {
+            lo = lx[i] - (lx[i] - lx[i - 1]) * (thr - f1) / (f0 - f1).max(1e-12);
+            break;
+        }
+        lo = lx[i - 1];
+        i -= 1;
+    }
+    let mut hi = lx[ib];
+    let mut i = ib;
+    while i + 1 < pts.len() {
+        let (f0, f1) = (pts[i].1, pts[i + 1].1);
+        if f1 > thr {
+            hi = lx[i] + (lx[i + 1] - lx[i]) * (thr - f0) / (f1 - f0).max(1e-12);
+            break;
+        }
+        hi = lx[i + 1];
+        i += 1;
+    }
+    // resolution of the search
+    let res_lo = if ib > 0 { 0.5 * (lx[ib - 1] + lx[ib]) } else { lx[ib] };
+    let res_hi = if ib + 1 < pts.len() { 0.5 * (lx[ib] + lx[ib + 1]) } else { lx[ib] };
+    (xb, fb, [lo.min(res_lo).exp(), hi.max(res_hi).exp()])
+}
+
 /// Runs the diagnosis of direct shear recordings (one per normal stress, at least 2).
 pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Result<Diagnosis, DiagnoseError> {
     let t0 = Instant::now();
@@ -601,13 +764,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         scale[j] = if vals.is_empty() { 0.0 } else { vals.iter().sum::<f64>() / vals.len() as f64 };
     }
     let mu0 = cfg.scenario.model.material.contact.mu();
-    let p0 = Params {
-        mu: mu0,
-        cohesion_f0: 0.0,
-        rolling_mu_r: 0.0,
-        wall_friction: cfg.scenario.wall_friction,
-        speed_factor: 1.0,
-    };
+    let p0 = Params::base(mu0, cfg.scenario.wall_friction);
     let total_steps = 4.0;
     ctl.report(0.0, "simulation scatter");
     // 1. Simulation scatter at the scenario's μ: scatter_seeds perturbed packings per curve.
@@ -652,7 +809,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let lb_ho = loss_of(&zb_all[holdout]);
     // 3. Candidates: grid of magnitude × μ factor, then refine the magnitude.
     ctl.report(2.0 / total_steps, "candidates");
-    let mut results: Vec<(CandidateResult, Params)> = Vec::new();
+    let mut results: Vec<(CandidateResult, Params, Candidate, Vec<[f64; 7]>)> = Vec::new();
     for &cand in &cfg.candidates {
         let grid = cand.default_grid();
         let pts: Vec<Params> = grid
@@ -670,11 +827,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 (0..nf).map(|i| loss_of(&z_vec(&out[k * nf + i].0, &rec[fit_idx[i]].0, &sd[fit_idx[i]]))).sum();
             evals.push((*p, l));
         }
-        let mag = |p: &Params| match cand {
-            Candidate::Cohesion => p.cohesion_f0,
-            Candidate::RollingResistance => p.rolling_mu_r,
-            Candidate::WallFriction => p.wall_friction,
-        };
+        let mag = |p: &Params| cand.magnitude(p);
         let (best_p, _) = *evals.iter().min_by(|a, b| a.1.total_cmp(&b.1)).expect("grid");
         let gi = grid.iter().position(|&g| (g - mag(&best_p)).abs() < 1e-12).unwrap_or(0);
         let lo = grid[gi.saturating_sub(1)];
@@ -697,7 +850,8 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 None => prof.push((m, *l)),
             }
         }
-        let (mbest, lfit, interval) = best_and_interval(prof);
+        let dof = nfit.saturating_sub(2).max(1) as f64;
+        let (mbest, lfit, interval) = profile_interval(prof, dof);
         let pc = *evals
             .iter()
             .filter(|(p, _)| (mag(p) - mbest).abs() < 1e-12)
@@ -705,6 +859,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             .map(|(p, _)| p)
             .expect("best");
         let (lho, zho, _) = loss_cases(&[holdout], pc)?;
+        let (_, zfit_c, _) = loss_cases(&fit_idx, pc)?;
         // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
         // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
         let pairs: Vec<(f64, f64)> = zb_all[holdout]
@@ -733,11 +888,38 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 heldout_se: se,
                 bic,
                 accepted: false,
+                indistinguishable_from: Vec::new(),
             },
             pc,
+            cand,
+            zfit_c.into_iter().chain(zho).collect::<Vec<[f64; 7]>>(),
         ));
     }
     results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
+    // Candidates the data cannot tell apart from the best: the difference of their total losses
+    // (fitted + held out) is within 2 SE of the noise, SE = 2·sqrt(Σ (z_best − z_other)²).
+    if let Some(((best, _, cb, zb), rest)) = results.split_first_mut() {
+        let lb: f64 = zb.iter().map(loss_of).sum();
+        for (r, _, c, z) in rest.iter() {
+            let lo: f64 = z.iter().map(loss_of).sum();
+            let se = 2.0
+                * zb.iter()
+                    .zip(z)
+                    .flat_map(|(a, b)| a.iter().zip(b).filter(|(x, y)| x.is_finite() && y.is_finite()))
+                    .map(|(x, y)| (x - y).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+            if lo - lb < 2.0 * se {
+                best.indistinguishable_from.push(Indistinguishable {
+                    name: r.name.clone(),
+                    loss_difference: lo - lb,
+                    se,
+                    separating_test: cb.separating_test(*c).into(),
+                });
+            }
+        }
+    }
+    let mut results: Vec<(CandidateResult, Params)> = results.into_iter().map(|(r, p, _, _)| (r, p)).collect();
     let mut missing = "none".to_string();
     let mut pfinal = pb;
     let mut fitted = vec![FittedParameter { name: "mu".into(), value: mu_b, interval: mu_int, unit: "-".into() }];
@@ -862,9 +1044,11 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
              contact physics; check the rig description against the recording's"
         ));
     }
-    let not_modelled = ["hertz_contact", "end_friction", "size_dispersion"]
-        .iter()
-        .map(|s| NotModelled { name: (*s).into(), reason: "not modelled in the engine yet: not tested".into() })
+    // every candidate on the issue's list is modelled; those left out of `cfg.candidates` are listed
+    let not_modelled = Candidate::all()
+        .into_iter()
+        .filter(|c| !cfg.candidates.contains(c))
+        .map(|c| NotModelled { name: c.name().into(), reason: "not in this run's candidate list: not tested".into() })
         .collect();
     let errors = Errors {
         fitted_before: lb_fit,

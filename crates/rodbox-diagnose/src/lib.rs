@@ -17,15 +17,22 @@
 //!    curves; one normal stress (default the second highest) is held out. The interval is the range
 //!    of evaluated μ where the loss is below its minimum + 1.
 //! 4. **Candidates** the engine models ([`Candidate`]): cohesion (constant pull-off f0), rolling
-//!    resistance (μ_r), wall friction; each fitted on a grid of plausible magnitudes × factors on μ
-//!    (μ refitted jointly), the best magnitude refined by golden section in log space, the interval
-//!    from the profile loss < min + 1. Candidates are ranked by the fitted loss; the best is accepted
-//!    only if the **held-out** loss improves by more than two standard errors **and** BIC
-//!    (χ² + k ln n) improves (ΔL = Σ z²_base − z²_cand over the held-out regions; SE = 2·sqrt(Σ
-//!    (z_base − z_cand)²), the change of ΔL under a 1-sd change of the data); otherwise `missing_physics = "none"`. The loading rate is diagnosed
-//!    by rerunning the base model at half speed (not fitted): `rate` is named only when nothing else
-//!    is accepted, the base fit misses by > 3 sd and the features move by > 2 sd with the rate.
-//!    Hertz contact, end friction and size dispersion are not modelled yet and are listed as such.
+//!    resistance (μ_r), wall friction, end friction of the rods on the side plates (μ_end·λ, the
+//!    plate pressure λ·σ_n so the friction is proportional to the normal stress), Hertz-type
+//!    contact (reference force F_ref at which the Hertz law has the scenario's kn, Mindlin
+//!    tangential scaling) and size dispersion (δ: diameters `d·(1 − δu)`); each fitted on a grid of
+//!    plausible magnitudes × factors on μ (μ refitted jointly), the best magnitude refined by
+//!    golden section in log space. The interval is where the profile loss is below
+//!    `min + max(1, χ²_min/dof)` (Δχ² = 1 scaled by the reduced chi-square), never narrower than
+//!    the search's resolution (log-midpoints to the neighbours). Candidates are ranked by the
+//!    fitted loss; the best is accepted only if the **held-out** loss improves by more than two
+//!    standard errors **and** BIC (χ² + k ln n) improves (ΔL = Σ z²_base − z²_cand over the
+//!    held-out regions; SE = 2·sqrt(Σ (z_base − z_cand)²), the change of ΔL under a 1-sd change of
+//!    the data); otherwise `missing_physics = "none"`. Candidates whose total loss is within 2 SE of
+//!    the best's are reported as indistinguishable, with the test that would separate them. The
+//!    loading rate is diagnosed by rerunning the base model at half speed (not fitted): `rate` is
+//!    named only when nothing else is accepted, the base fit misses by > 3 sd and the features move
+//!    by > 2 sd with the rate.
 //! 5. **Rig**: an intercept of the peaks' Mohr-Coulomb line that the base simulation of the same rig
 //!    also shows is attributed to the rig (e.g. wedging at the split edges), not to cohesion; a
 //!    peak position that stays wrong is reported as a likely rig-description mismatch.

@@ -28,6 +28,12 @@ pub enum Hidden {
     Cohesion,
     /// Rolling resistance μ_r drawn in [0.05, 0.3].
     RollingResistance,
+    /// End friction μ_end·λ drawn in [0.05, 0.3].
+    EndFriction,
+    /// Hertz contact, F_ref drawn log-uniformly in [10, 100] N.
+    HertzContact,
+    /// Size dispersion δ drawn in [0.02, 0.1].
+    SizeDispersion,
 }
 
 impl Hidden {
@@ -37,6 +43,34 @@ impl Hidden {
             Hidden::None => "none",
             Hidden::Cohesion => "cohesion",
             Hidden::RollingResistance => "rolling_resistance",
+            Hidden::EndFriction => "end_friction",
+            Hidden::HertzContact => "hertz_contact",
+            Hidden::SizeDispersion => "size_dispersion",
+        }
+    }
+
+    /// The candidate that models this hidden effect (None for a null case).
+    pub fn candidate(self) -> Option<crate::Candidate> {
+        use crate::Candidate as C;
+        match self {
+            Hidden::None => None,
+            Hidden::Cohesion => Some(C::Cohesion),
+            Hidden::RollingResistance => Some(C::RollingResistance),
+            Hidden::EndFriction => Some(C::EndFriction),
+            Hidden::HertzContact => Some(C::HertzContact),
+            Hidden::SizeDispersion => Some(C::SizeDispersion),
+        }
+    }
+
+    /// Draws a magnitude in this effect's proof range (inside its candidate's plausible grid).
+    pub fn draw(self, rng: &mut Pcg64) -> Option<f64> {
+        match self {
+            Hidden::None => None,
+            Hidden::Cohesion => Some(rng.gen_range(3.0..10.0)),
+            Hidden::RollingResistance => Some(rng.gen_range(0.05..0.3)),
+            Hidden::EndFriction => Some(rng.gen_range(0.05..0.3)),
+            Hidden::HertzContact => Some(rng.gen_range(10f64.ln()..100f64.ln()).exp()),
+            Hidden::SizeDispersion => Some(rng.gen_range(0.02..0.1)),
         }
     }
 }
@@ -60,19 +94,35 @@ pub struct ProveConfig {
     pub gen_dt_safety: f64,
 }
 
+/// The full proof (`rodbox prove`, `just prove`), sized to run in about 25 min on 2 cores: the
+/// reduced rig of [`ProveConfig::quick`] (1 mm gap, short consolidation), 3 normal stresses
+/// (27.24, 108.96, 217.93 kPa; 108.96 held out), 3 mm of shear, every candidate of
+/// [`crate::Candidate::all`] on its plausible grid with μ factors {0.85, 1.15}, golden section on
+/// μ (5 iterations), 2 refinements of the magnitude, the rate check on, and 7 cases: one of each
+/// hidden effect and two null cases.
 impl Default for ProveConfig {
     fn default() -> Self {
+        let mut d = DiagnoseConfig::default();
+        let s = &mut d.scenario;
+        s.gap_m = 1e-3;
+        s.consolidation.drag_duration_s = 0.06;
+        s.consolidation.settle_duration_s = 0.03;
+        s.consolidation.reference_duration_s = 0.008;
+        d.golden_iters = 5;
+        d.mu_factors = vec![0.85, 1.15];
+        d.refine_iters = 2;
         Self {
-            diagnose: DiagnoseConfig::default(),
-            normal_stresses_kpa: vec![27.24, 54.48, 108.96, 217.93],
-            shear_mm: 6.0,
+            diagnose: d,
+            normal_stresses_kpa: vec![27.24, 108.96, 217.93],
+            shear_mm: 3.0,
             cases: vec![
                 Hidden::Cohesion,
-                Hidden::RollingResistance,
                 Hidden::None,
-                Hidden::Cohesion,
                 Hidden::RollingResistance,
+                Hidden::EndFriction,
+                Hidden::HertzContact,
                 Hidden::None,
+                Hidden::SizeDispersion,
             ],
             seed: 7,
             gen_seed: 1000,
@@ -98,6 +148,9 @@ pub struct ProveCase {
     pub within_interval: Option<bool>,
     /// Held-out loss before / after.
     pub heldout: [f64; 2],
+    /// Candidates the diagnosis reported as indistinguishable from its best one.
+    #[serde(default)]
+    pub indistinguishable_from: Vec<String>,
 }
 
 /// The proof's report.
@@ -147,11 +200,6 @@ impl ProveConfig {
     /// shear, 3 cases (cohesion, rolling resistance, none), a coarse search and no rate check.
     pub fn quick() -> Self {
         let mut cfg = ProveConfig::default();
-        let s = &mut cfg.diagnose.scenario;
-        s.gap_m = 1e-3;
-        s.consolidation.drag_duration_s = 0.06;
-        s.consolidation.settle_duration_s = 0.03;
-        s.consolidation.reference_duration_s = 0.008;
         cfg.diagnose.candidates = vec![crate::Candidate::Cohesion, crate::Candidate::RollingResistance];
         cfg.diagnose.golden_iters = 4;
         cfg.diagnose.mu_factors = vec![0.8, 1.25];
@@ -172,25 +220,18 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
     let (disks, width, split) = scen.geometry()?;
     let rig = Rig { width, split, shear_mm: cfg.shear_mm };
     let mu = scen.model.material.contact.mu();
-    let labels =
-        vec!["none".to_string(), "cohesion".into(), "rolling_resistance".into(), "wall_friction".into(), "rate".into()];
+    let mut labels = vec!["none".to_string()];
+    labels.extend(crate::Candidate::all().into_iter().map(|c| c.name().to_string()));
+    labels.push("rate".into());
     let mut confusion = vec![vec![0; labels.len()]; labels.len()];
     let mut cases = Vec::new();
     let mut diagnoses = Vec::new();
     for (k, &hidden) in cfg.cases.iter().enumerate() {
-        let mut p =
-            Params { mu, cohesion_f0: 0.0, rolling_mu_r: 0.0, wall_friction: scen.wall_friction, speed_factor: 1.0 };
-        let truth = match hidden {
-            Hidden::None => None,
-            Hidden::Cohesion => {
-                p.cohesion_f0 = rng.gen_range(3.0..10.0);
-                Some(p.cohesion_f0)
-            }
-            Hidden::RollingResistance => {
-                p.rolling_mu_r = rng.gen_range(0.05..0.3);
-                Some(p.rolling_mu_r)
-            }
-        };
+        let mut p = Params::base(mu, scen.wall_friction);
+        let truth = hidden.draw(&mut rng);
+        if let (Some(c), Some(m)) = (hidden.candidate(), truth) {
+            p = p.with(c, m);
+        }
         let sub = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
         let curves: Vec<SimCurve> = cfg
             .normal_stresses_kpa
@@ -244,6 +285,11 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
             interval: acc.map(|c| c.interval),
             within_interval: within,
             heldout: [d.errors.heldout_before, d.errors.heldout_after],
+            indistinguishable_from: d
+                .candidates
+                .first()
+                .map(|c| c.indistinguishable_from.iter().map(|o| o.name.clone()).collect())
+                .unwrap_or_default(),
         });
         diagnoses.push(d);
     }
@@ -267,11 +313,11 @@ impl ProveReport {
             let cells: Vec<String> = row.iter().map(|c| c.to_string()).collect();
             s.push_str(&format!("| {l} | {} |\n", cells.join(" | ")));
         }
-        s.push_str("\n## Recovered vs true\n\n| truth | true value | named | recovered | interval | within | held-out loss before → after |\n|---|---|---|---|---|---|---|\n");
+        s.push_str("\n## Recovered vs true\n\n| truth | true value | named | recovered | interval | within | held-out loss before → after | best candidate indistinguishable from |\n|---|---|---|---|---|---|---|---|\n");
         let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into());
         for c in &self.cases {
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {:.1} → {:.1} |\n",
+                "| {} | {} | {} | {} | {} | {} | {:.1} → {:.1} | {} |\n",
                 c.truth,
                 f(c.true_value),
                 c.named,
@@ -279,7 +325,12 @@ impl ProveReport {
                 c.interval.map(|i| format!("[{:.3}, {:.3}]", i[0], i[1])).unwrap_or_else(|| "—".into()),
                 c.within_interval.map(|w| w.to_string()).unwrap_or_else(|| "—".into()),
                 c.heldout[0],
-                c.heldout[1]
+                c.heldout[1],
+                if c.indistinguishable_from.is_empty() {
+                    "—".to_string()
+                } else {
+                    c.indistinguishable_from.join(", ")
+                }
             ));
         }
         s

@@ -91,6 +91,20 @@ impl Diagnosis {
                 if c.accepted { "yes" } else { "no" }
             );
         }
+        for c in &self.candidates {
+            for o in &c.indistinguishable_from {
+                let _ = writeln!(
+                    s,
+                    "\n**{}** and **{}** cannot be told apart by these data (total loss difference {:.1} < 2 SE = {:.1}); \
+                     to separate them: {}.",
+                    c.name,
+                    o.name,
+                    o.loss_difference,
+                    2.0 * o.se,
+                    o.separating_test
+                );
+            }
+        }
         for nm in &self.not_modelled {
             let _ = writeln!(s, "| {} | — | — | — | — | — | — | — | {} |", nm.name, nm.reason);
         }

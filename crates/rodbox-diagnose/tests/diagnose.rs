@@ -116,7 +116,7 @@ fn reduced_prove() {
 fn one_sim_timing() {
     let s = small_scenario();
     let (disks, w, split) = s.geometry().unwrap();
-    let p = Params { mu: 0.38, cohesion_f0: 0.0, rolling_mu_r: 0.0, wall_friction: 0.0, speed_factor: 1.0 };
+    let p = Params::base(0.38, 0.0);
     let t0 = std::time::Instant::now();
     let spec = perturbed_spec(&s, &disks, Rig { width: w, split, shear_mm: 2.0 }, 27.24, &p, 1, 1e-4, None);
     let c = run_curve(&spec, &Control::default()).unwrap();
@@ -126,4 +126,80 @@ fn one_sim_timing() {
         t0.elapsed().as_secs_f64(),
         features(&c.u_mm, &c.tau_kpa, &c.v_mm)
     );
+}
+
+/// Each candidate is a real engine model: its magnitude lands in the scenario the engine runs.
+#[test]
+fn candidates_are_engine_models() {
+    use rodbox_contact::NormalSpec;
+    use rodbox_diagnose::Candidate;
+    let s = small_scenario();
+    let (disks, w, split) = s.geometry().unwrap();
+    let rig = Rig { width: w, split, shear_mm: 1.0 };
+    let base = Params::base(0.38, 0.0);
+    for c in Candidate::all() {
+        let grid = c.default_grid();
+        assert!(grid.windows(2).all(|g| g[0] < g[1] && g[0] > 0.0), "{c:?} grid {grid:?}");
+        let m = grid[grid.len() / 2];
+        let p = base.with(c, m);
+        assert_eq!(c.magnitude(&p), m);
+        let spec = perturbed_spec(&s, &disks, rig, 54.48, &p, 3, 1e-4, None);
+        spec.validate().unwrap();
+        let law = &spec.model.material.contact;
+        match c {
+            Candidate::HertzContact => {
+                let NormalSpec::Hertz { kn, overlap_ref, .. } = law.normal else {
+                    panic!("not Hertz: {:?}", law.normal)
+                };
+                assert!((kn * overlap_ref - m).abs() < 1e-9 * m, "F_ref = kn·overlap_ref");
+            }
+            Candidate::EndFriction => {
+                let e = spec.end_friction.unwrap();
+                assert_eq!(e.mu * e.lateral_ratio, m);
+            }
+            Candidate::SizeDispersion => {
+                let d = spec.packing_disks.as_ref().unwrap();
+                let ratios: Vec<f64> = d.iter().zip(&disks).map(|(a, b)| a.radius / b.radius).collect();
+                assert!(ratios.iter().all(|r| *r <= 1.0 && *r >= 1.0 - m), "{ratios:?}");
+                let spread = ratios.iter().cloned().fold(1.0, f64::min);
+                assert!(spread < 1.0 - 0.5 * m, "dispersion too small: {spread}");
+            }
+            Candidate::Cohesion => {
+                assert!(matches!(law.cohesion, rodbox_contact::CohesionSpec::ConstantPull { f0 } if f0 == m))
+            }
+            Candidate::RollingResistance => {
+                assert!(matches!(law.rolling, rodbox_contact::RollingSpec::Linear { mu_r } if mu_r == m))
+            }
+            Candidate::WallFriction => assert_eq!(spec.wall_friction, m),
+        }
+        // the base model has none of them
+        let b = perturbed_spec(&s, &disks, rig, 54.48, &base, 3, 1e-4, None);
+        assert!(matches!(b.model.material.contact.normal, NormalSpec::Linear { .. }) && b.end_friction.is_none());
+    }
+}
+
+/// The magnitude interval: Δχ² = 1 on a well-fitting profile, scaled by the reduced chi-square on
+/// a poor one, and never narrower than the search's resolution.
+#[test]
+fn profile_interval_scales_with_reduced_chi_square_and_resolution() {
+    use rodbox_diagnose::diagnose::profile_interval;
+    // loss = 10 + 100·(ln x − ln 2)² on a fine grid: Δ = 1 gives ln x ∈ ln 2 ± 0.1
+    let fine: Vec<(f64, f64)> = (0..400)
+        .map(|k| {
+            let x = 1.0 + k as f64 * 0.01;
+            (x, 10.0 + 100.0 * (x.ln() - 2f64.ln()).powi(2))
+        })
+        .collect();
+    let (xb, _, iv) = profile_interval(fine.clone(), 20.0);
+    assert!((xb - 2.0).abs() < 0.006);
+    assert!((iv[0].ln() - (2f64.ln() - 0.1)).abs() < 0.01 && (iv[1].ln() - (2f64.ln() + 0.1)).abs() < 0.01, "{iv:?}");
+    // the same profile with 10x the loss at its minimum on 10 dof: Δ = 10, ln-width 0.316
+    let poor: Vec<(f64, f64)> = fine.iter().map(|(x, l)| (*x, l + 90.0)).collect();
+    let (_, _, iv) = profile_interval(poor, 10.0);
+    assert!((iv[1].ln() - iv[0].ln() - 2.0 * 0.1f64.sqrt() * 1.0).abs() < 0.02 * 2.0, "{iv:?}");
+    // a coarse grid: the interval reaches the log-midpoints to the neighbours at least
+    let coarse = vec![(1.0, 500.0), (2.5, 3.0), (5.0, 400.0)];
+    let (xb, _, iv) = profile_interval(coarse, 5.0);
+    assert_eq!(xb, 2.5);
+    assert!((iv[0] - (2.5f64).sqrt()).abs() < 1e-9 && (iv[1] - 12.5f64.sqrt()).abs() < 1e-9, "{iv:?}");
 }
