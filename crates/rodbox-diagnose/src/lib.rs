@@ -45,11 +45,13 @@ pub mod features;
 pub mod prove;
 pub mod recording;
 mod report;
+pub mod wall_recording;
 
 pub use diagnose::{diagnose, Candidate, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis, Params};
 pub use features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS};
 pub use prove::{prove, Hidden, ProveConfig, ProveReport};
 pub use recording::{normal_stress_from_name, parse_recording, Recording, RecordingError};
+pub use wall_recording::{parse_wall_recording, wall_features, WallFeatures, WallNorm, WallRecording};
 
 use std::path::{Path, PathBuf};
 

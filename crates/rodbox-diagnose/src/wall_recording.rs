@@ -1,0 +1,251 @@
+//! Retaining-wall recordings: the reader (same unit and column rules as the direct shear reader)
+//! and their region features (K0, mobilisation displacement, active plateau, passive peak,
+//! residual).
+//!
+//! A wall recording has one row per sample with the wall displacement (`wall_displacement_mm`,
+//! `_m`, `_cm`, `_um`, or `name [unit]`), **+ away from the backfill** (the active direction;
+//! a passive test has negative displacements, or positive ones with `passive` in the file name
+//! is *not* guessed: give the sign), and either the horizontal wall force (`wall_force_N`, `_kN`,
+//! `_MN`) or the earth-pressure coefficient itself (a column `k`, `k_h`, `K [-]`, dimensionless).
+//! A force is turned into `K = 2F/(γ·H²·t)` with the backfill's unit weight γ, height H and the rod
+//! length t ([`WallNorm`], from the scenario), as rodbox's own wall test does. Overrides
+//! `wall_displacement=HEADER`, `wall_force=HEADER`, `k=HEADER` map other labs' names. Errors
+//! name the file and the column ([`RecordingError`]).
+//!
+//! These features are what the wall test's diagnosis will compare; the diagnosis itself runs on
+//! direct shear recordings only so far.
+
+use crate::recording::{split_unit, RecordingError};
+use serde::{Deserialize, Serialize};
+
+/// What turns a wall force into an earth-pressure coefficient: `K = 2F/(γ·H²·t)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WallNorm {
+    /// Unit weight of the backfill γ (N/m³).
+    pub unit_weight_n_per_m3: f64,
+    /// Backfill height H (m).
+    pub height_m: f64,
+    /// Out-of-plane thickness, the rod length t (m).
+    pub thickness_m: f64,
+}
+
+/// One wall recording, displacement in mm (+ away from the backfill) and K.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WallRecording {
+    /// Name (file name).
+    pub name: String,
+    /// Wall displacement (mm), + away from the backfill.
+    pub u_mm: Vec<f64>,
+    /// Earth-pressure coefficient.
+    pub k: Vec<f64>,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Q {
+    Displacement,
+    Force,
+    K,
+}
+
+impl Q {
+    fn key(self) -> &'static str {
+        match self {
+            Q::Displacement => "wall_displacement",
+            Q::Force => "wall_force",
+            Q::K => "k",
+        }
+    }
+    fn aliases(self) -> &'static [&'static str] {
+        match self {
+            Q::Displacement => &["wall_displacement", "displacement", "wall_disp", "disp", "dx"],
+            Q::Force => &["wall_force", "force", "horizontal_force", "fx"],
+            Q::K => &["k", "k_h", "earth_pressure_coefficient"],
+        }
+    }
+    fn factor(self, unit: &str) -> Option<f64> {
+        let u = unit.trim().to_lowercase();
+        match self {
+            Q::Displacement => match u.as_str() {
+                "m" => Some(1e3),
+                "mm" => Some(1.0),
+                "cm" => Some(10.0),
+                "um" | "µm" => Some(1e-3),
+                _ => None,
+            },
+            Q::Force => match u.as_str() {
+                "n" => Some(1.0),
+                "kn" => Some(1e3),
+                "mn" => Some(1e6),
+                _ => None,
+            },
+            Q::K => match u.as_str() {
+                "" | "-" | "1" => Some(1.0),
+                _ => None,
+            },
+        }
+    }
+    fn allowed(self) -> &'static str {
+        match self {
+            Q::Displacement => "m, mm, cm, um",
+            Q::Force => "N, kN, MN",
+            Q::K => "no unit (`k`, `k_h`, `k [-]`)",
+        }
+    }
+}
+
+/// Finds the column of `q`: an override first, else a header whose base name (or whole name, for
+/// the unitless K) is an alias.
+fn column(cols: &[String], q: Q, overrides: &[(String, usize)]) -> Option<usize> {
+    if let Some((_, k)) = overrides.iter().find(|(o, _)| o == q.key()) {
+        return Some(*k);
+    }
+    cols.iter().position(|c| {
+        let (base, unit) = split_unit(c);
+        let whole = c.trim().to_lowercase();
+        q.aliases().contains(&base.as_str()) && (q != Q::K || q.factor(&unit).is_some())
+            || (q == Q::K && q.aliases().contains(&whole.as_str()))
+    })
+}
+
+/// Parses a wall recording; `norm` is needed when it gives a force instead of K.
+pub fn parse_wall_recording(
+    text: &str,
+    name: &str,
+    norm: Option<&WallNorm>,
+    overrides: &[String],
+) -> Result<WallRecording, RecordingError> {
+    let file = name.to_string();
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let (_, header) = lines.next().ok_or(RecordingError::Empty { file: file.clone() })?;
+    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+    let mut ov = Vec::new();
+    for o in overrides {
+        let bad = |m: String| RecordingError::BadOverride { file: file.clone(), spec: o.clone(), message: m };
+        let (q, h) = o.split_once('=').ok_or_else(|| bad("expected quantity=HEADER".into()))?;
+        if ![Q::Displacement, Q::Force, Q::K].iter().any(|x| x.key() == q.trim()) {
+            return Err(bad("quantity must be wall_displacement, wall_force or k".into()));
+        }
+        let k = cols
+            .iter()
+            .position(|c| c == h.trim())
+            .ok_or_else(|| bad(format!("no column `{}` in header `{header}`", h.trim())))?;
+        ov.push((q.trim().to_string(), k));
+    }
+    let unit_factor = |q: Q, k: usize| -> Result<f64, RecordingError> {
+        // a unitless K column: the whole header is the name (`k`, `k_h`)
+        if q == Q::K && q.aliases().contains(&cols[k].trim().to_lowercase().as_str()) {
+            return Ok(1.0);
+        }
+        let unit = split_unit(&cols[k]).1;
+        q.factor(&unit).ok_or_else(|| RecordingError::BadUnit {
+            file: file.clone(),
+            column: cols[k].clone(),
+            unit,
+            quantity: q.key().into(),
+            allowed: q.allowed().into(),
+        })
+    };
+    let cu = column(&cols, Q::Displacement, &ov).ok_or_else(|| RecordingError::MissingColumn {
+        file: file.clone(),
+        quantity: Q::Displacement.key().into(),
+        header: header.to_string(),
+    })?;
+    let fu = unit_factor(Q::Displacement, cu)?;
+    // K if there is one, else the force (which needs the norm)
+    let (ck, fk) = match column(&cols, Q::K, &ov) {
+        Some(k) => (k, unit_factor(Q::K, k)?),
+        None => {
+            let k = column(&cols, Q::Force, &ov).ok_or_else(|| RecordingError::MissingColumn {
+                file: file.clone(),
+                quantity: "wall_force or k".into(),
+                header: header.to_string(),
+            })?;
+            let f = unit_factor(Q::Force, k)?;
+            let n = norm.ok_or_else(|| RecordingError::BadOverride {
+                file: file.clone(),
+                spec: cols[k].clone(),
+                message: "a wall force needs the backfill's unit weight, height and rod length (from the scenario) to become K".into(),
+            })?;
+            (k, f * 2.0 / (n.unit_weight_n_per_m3 * n.height_m * n.height_m * n.thickness_m))
+        }
+    };
+    let mut rec = WallRecording { name: file.clone(), u_mm: vec![], k: vec![] };
+    for (ln, l) in lines {
+        let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
+        if f.len() < cols.len() {
+            return Err(RecordingError::RaggedRow { file, line: ln + 1, found: f.len(), expected: cols.len() });
+        }
+        let num = |k: usize| -> Result<f64, RecordingError> {
+            f[k].parse::<f64>().map_err(|_| RecordingError::BadNumber {
+                file: file.clone(),
+                line: ln + 1,
+                column: cols[k].clone(),
+                text: f[k].to_string(),
+            })
+        };
+        rec.u_mm.push(num(cu)? * fu);
+        rec.k.push(num(ck)? * fk);
+    }
+    if rec.u_mm.len() < 3 {
+        return Err(RecordingError::Empty { file });
+    }
+    Ok(rec)
+}
+
+/// Names of the wall features, in [`WallFeatures::values`] order.
+pub const WALL_FEATURE_NAMES: [&str; 5] =
+    ["k0", "mobilisation_displacement", "active_plateau", "passive_peak", "residual"];
+/// Units of the wall features.
+pub const WALL_FEATURE_UNITS: [&str; 5] = ["-", "mm", "-", "-", "-"];
+
+/// Region features of one wall curve (NaN where a region does not apply: no passive peak on an
+/// active branch and vice versa).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WallFeatures {
+    /// `true` for an active branch (K falls below K0), `false` for a passive one.
+    pub active: bool,
+    /// K0, mobilisation displacement (mm), active plateau, passive peak, residual.
+    pub values: [f64; 5],
+}
+
+/// Region features of a wall curve (u in mm, + away from the backfill, and K):
+/// * `k0`: mean K over the samples with |u| <= 2 % of the largest |u| (at least the first);
+/// * the branch is active when the residual (mean K over the last third of |u|) is below K0;
+/// * `active_plateau`: the lowest 5-sample running mean of K (active branch);
+/// * `passive_peak`: the highest 5-sample running mean of K (passive branch);
+/// * `mobilisation_displacement`: the first |u| at which K has covered 90 % of the way from K0 to
+///   the plateau (active) or the peak (passive);
+/// * `residual`: mean K over the last third of |u|.
+pub fn wall_features(u_mm: &[f64], k: &[f64]) -> WallFeatures {
+    let n = u_mm.len().min(k.len());
+    let nan = WallFeatures { active: true, values: [f64::NAN; 5] };
+    if n < 3 {
+        return nan;
+    }
+    let umax = u_mm[..n].iter().fold(0.0f64, |a, u| a.max(u.abs()));
+    let near: Vec<f64> = (0..n).filter(|&i| u_mm[i].abs() <= 0.02 * umax).map(|i| k[i]).collect();
+    let k0 = if near.is_empty() { k[0] } else { near.iter().sum::<f64>() / near.len() as f64 };
+    let last: Vec<f64> = (0..n).filter(|&i| u_mm[i].abs() >= 2.0 / 3.0 * umax).map(|i| k[i]).collect();
+    let residual = last.iter().sum::<f64>() / last.len().max(1) as f64;
+    let run: Vec<f64> = (0..n)
+        .map(|i| {
+            let a = i.saturating_sub(2);
+            let b = (i + 3).min(n);
+            k[a..b].iter().sum::<f64>() / (b - a) as f64
+        })
+        .collect();
+    let active = residual < k0;
+    let (plateau, peak, target) = if active {
+        let m = run.iter().cloned().fold(f64::INFINITY, f64::min);
+        (m, f64::NAN, m)
+    } else {
+        let m = run.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        (f64::NAN, m, m)
+    };
+    let goal = k0 + 0.9 * (target - k0);
+    let mob = (0..n)
+        .find(|&i| if active { run[i] <= goal } else { run[i] >= goal })
+        .map(|i| u_mm[i].abs())
+        .unwrap_or(f64::NAN);
+    WallFeatures { active, values: [k0, mob, plateau, peak, residual] }
+}
