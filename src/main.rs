@@ -334,12 +334,24 @@ fn main() -> Result<()> {
                         pb.finish_and_clear();
                     }
                     rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
+                    let pc = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.2} %", 100.0 * v));
                     println!(
                         "certify (half speed): change K_a {}, K_p peak {}, K_p residual {} -> {}",
-                        c.ka_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
-                        c.kp_peak_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
-                        c.kp_residual_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
+                        pc(c.ka_change),
+                        pc(c.kp_peak_change),
+                        pc(c.kp_residual_change),
                         if c.passed { "passed (< 3 %)" } else { "FAILED (>= 3 %)" }
+                    );
+                    println!(
+                        "         (jittered twin, same speed): K_a {}, K_p peak {}, K_p residual {} -> {}",
+                        pc(c.ka_scatter),
+                        pc(c.kp_peak_scatter),
+                        pc(c.kp_residual_scatter),
+                        if c.within_scatter {
+                            "the half-speed change is within max(3 %, 2 x the run's own chaotic scatter)"
+                        } else {
+                            "the half-speed change EXCEEDS the run's own chaotic scatter: a rate effect"
+                        }
                     );
                 } else if let (ScenarioSpec::DirectShear(s), ScenarioResult::DirectShear(r)) = (&spec, &res) {
                     let (ctl, pb) = progress_control(quiet, "half speed");

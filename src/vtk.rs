@@ -153,7 +153,8 @@ impl VtkWriter {
     pub fn observe(&mut self, w: &Simulation, phase: &str, k: usize, n: usize) -> std::io::Result<()> {
         let n = n.max(1);
         let every = n.div_ceil(self.per_phase).max(1);
-        if !(k + 1 == n || (k + 1) % every == 0) {
+        let on_grid = (k + 1) / every * every == k + 1;
+        if !(k + 1 == n || on_grid) {
             return Ok(());
         }
         let phase: String = phase.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();

@@ -12,6 +12,7 @@
 //! paper) or any φ the user gives, with δ = atan(μ_wall).
 
 use crate::common::{mean, Control, Curve, QuasiStatic, ScenarioError};
+use rodbox_contact::DampingSpec;
 use rodbox_core::{check_positive, check_range, Disk, InputError, Real, Vec2};
 use rodbox_packing::{HexRows, RandomSpec};
 use rodbox_sim::{Rect, SimSpec, Simulation};
@@ -129,13 +130,30 @@ pub struct WallTestSpec {
     /// Passive branch ends at this dH/H.
     #[serde(default = "default_passive_ratio")]
     pub passive_max_ratio: Real,
-    /// Local damping coefficient α of the loading branches (dimensionless, 0..1), default 0.2.
+    /// Local damping coefficient α of the loading branches (dimensionless, 0..1), default 0.
     /// Settling uses `model.local_damping` (PFC's 0.7 by default: fast to rest). While the wall
-    /// moves, PFC's 0.7 makes the passive K depend on the wall speed even at inertial numbers near
-    /// 1e-4 (K_p peak 6.9 / 4.3 / 3.4 at 5 / 2.5 / 1.25 mm/s, docs/validation.md); at 0.2 the
-    /// result no longer moves with the speed beyond its seed-to-seed scatter.
-    #[serde(default = "default_loading_damping")]
+    /// moves, local damping acts as a drag on every rod that moves with the wall: with PFC's 0.7
+    /// the passive K depended on the wall speed even at inertial numbers near 1e-4 (K_p peak 3.76
+    /// / 2.46 / 1.76 at 5 / 2.5 / 1.25 mm/s, docs/validation.md), so the branches rely on the
+    /// contact dashpots below instead.
+    #[serde(default)]
     pub loading_local_damping: Real,
+    /// Critical damping ratio of the contact dashpots, normal and tangential (dimensionless,
+    /// 0..1), default 0.2, used when `model.material.contact.damping` is `none` (Table 1 gives no
+    /// damping). Without dashpots the stiff contacts ring forever and the backfill never comes to
+    /// rest (kinetic energy bursts of 1e-5 J, unbalanced-force ratio 1e-2 after settling); with
+    /// them it does (1e-10 J, 5e-5), and the passive K no longer moves with the wall speed.
+    #[serde(default = "default_contact_damping")]
+    pub contact_damping_ratio: Real,
+    /// Moves every rod of the initial packing by up to this distance (m) in x and y, seeded by
+    /// `jitter_seed`; default 0. A jitter of 1e-6 d changes nothing physical but lets the chaotic
+    /// failure of a granular assembly take another path: `certify` uses it to measure a run's own
+    /// scatter.
+    #[serde(default)]
+    pub initial_jitter_m: Real,
+    /// Seed of `initial_jitter_m`.
+    #[serde(default)]
+    pub jitter_seed: u64,
     /// Friction coefficient of the retaining wall (δ = atan μ); default 0 (smooth).
     #[serde(default)]
     pub wall_friction: Real,
@@ -180,7 +198,7 @@ fn default_active_ratio() -> Real {
 fn default_passive_ratio() -> Real {
     0.10
 }
-fn default_loading_damping() -> Real {
+fn default_contact_damping() -> Real {
     0.2
 }
 fn default_bins() -> usize {
@@ -229,6 +247,8 @@ impl WallTestSpec {
         check_range("passive_max_ratio", self.passive_max_ratio, 1e-5, 0.5, "")?;
         check_range("wall_friction", self.wall_friction, 0.0, 10.0, "")?;
         check_range("loading_local_damping", self.loading_local_damping, 0.0, 1.0, "")?;
+        check_range("contact_damping_ratio", self.contact_damping_ratio, 0.0, 1.0, "")?;
+        check_range("initial_jitter_m", self.initial_jitter_m, 0.0, 0.01 * self.diameter, "m")?;
         check_range("profile_bins", self.profile_bins as Real, 1.0, 1000.0, "")?;
         check_range("samples", self.samples as Real, 10.0, 100_000.0, "")?;
         check_range("settle_unbalanced_ratio", self.settle_unbalanced_ratio, 1e-8, 1.0, "")?;
@@ -585,10 +605,22 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
     let t0 = std::time::Instant::now();
     let mut notes = Vec::new();
     ctl.report(0.0, "packing");
-    let (disks, packing_porosity, packing_def) = build_disks(spec)?;
+    let (mut disks, packing_porosity, packing_def) = build_disks(spec)?;
+    if spec.initial_jitter_m > 0.0 {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(spec.jitter_seed);
+        let j = spec.initial_jitter_m;
+        for d in &mut disks {
+            d.pos += Vec2::new(j * (2.0 * rng.gen::<Real>() - 1.0), j * (2.0 * rng.gen::<Real>() - 1.0));
+        }
+    }
     let width = spec.columns as Real * spec.diameter;
     let h0 = disks.iter().map(|d| d.pos.y + d.radius).fold(0.0, Real::max);
     let mut model = spec.model;
+    if model.material.contact.damping == DampingSpec::None && spec.contact_damping_ratio > 0.0 {
+        let r = spec.contact_damping_ratio;
+        model.material.contact.damping = DampingSpec::CriticalRatio { normal: r, tangential: r };
+    }
     if matches!(spec.packing, BackfillPacking::Random { .. }) {
         // a generated random packing is relaxed by the engine but may be pre-stressed (overlaps of
         // 1-5 % of r in small boxes); the drag phase of settling below dissipates that energy
@@ -738,7 +770,8 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
     Ok(result)
 }
 
-/// Quasi-static certification: the same test at half the wall speeds.
+/// Quasi-static certification: the same test at half the wall speeds, and a twin at full speed
+/// whose rods were moved by 1e-6 d, to tell a rate effect from the chaotic scatter of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Certification {
     /// Relative change of K_a at half speed.
@@ -747,28 +780,65 @@ pub struct Certification {
     pub kp_peak_change: Option<Real>,
     /// Relative change of K_p (residual) at half speed.
     pub kp_residual_change: Option<Real>,
+    /// Relative difference of K_a between the run and its jittered twin at the same speed.
+    #[serde(default)]
+    pub ka_scatter: Option<Real>,
+    /// The same for K_p (peak).
+    #[serde(default)]
+    pub kp_peak_scatter: Option<Real>,
+    /// The same for K_p (residual).
+    #[serde(default)]
+    pub kp_residual_scatter: Option<Real>,
     /// Tolerance (0.03).
     pub tolerance: Real,
     /// True when every change is within the tolerance.
     pub passed: bool,
+    /// True when every change is within max(tolerance, 2 × the twin's difference): the half-speed
+    /// run differs no more than the run differs from its own jittered twin, so no rate effect is
+    /// visible above the chaotic scatter (which a single run cannot get below).
+    #[serde(default)]
+    pub within_scatter: bool,
     /// The half-speed result.
     pub half_speed: Box<WallTestResult>,
+    /// The jittered full-speed twin.
+    #[serde(default)]
+    pub twin: Option<Box<WallTestResult>>,
 }
 
-/// Reruns `spec` at half speed and compares with `full`.
+/// Reruns `spec` at half speed and as a jittered twin at full speed, and compares with `full`.
 pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Result<Certification, ScenarioError> {
     let mut half = spec.clone();
     half.active_speed_m_per_s *= 0.5;
     half.passive_speed_m_per_s *= 0.5;
     let h = run(&half, ctl)?;
+    let mut tw = spec.clone();
+    tw.initial_jitter_m = 1e-6 * spec.diameter;
+    tw.jitter_seed = spec.jitter_seed.wrapping_add(1);
+    let t = run(&tw, ctl)?;
     let rel = |a: Option<Real>, b: Option<Real>| match (a, b) {
         (Some(a), Some(b)) if a != 0.0 => Some((b - a).abs() / a.abs()),
         _ => None,
     };
-    let ka_change = rel(full.ka, h.ka);
-    let kp_peak_change = rel(full.kp_peak, h.kp_peak);
-    let kp_residual_change = rel(full.kp_residual, h.kp_residual);
+    let changes = [rel(full.ka, h.ka), rel(full.kp_peak, h.kp_peak), rel(full.kp_residual, h.kp_residual)];
+    let scatter = [rel(full.ka, t.ka), rel(full.kp_peak, t.kp_peak), rel(full.kp_residual, t.kp_residual)];
     let tol = 0.03;
-    let passed = [ka_change, kp_peak_change, kp_residual_change].iter().all(|c| c.is_none_or(|v| v <= tol));
-    Ok(Certification { ka_change, kp_peak_change, kp_residual_change, tolerance: tol, passed, half_speed: Box::new(h) })
+    let passed = changes.iter().all(|c| c.is_none_or(|v| v <= tol));
+    let within_scatter = changes.iter().zip(&scatter).all(|(c, s)| match (c, s) {
+        (Some(c), Some(s)) => *c <= tol.max(2.0 * s),
+        (Some(c), None) => *c <= tol,
+        _ => true,
+    });
+    Ok(Certification {
+        ka_change: changes[0],
+        kp_peak_change: changes[1],
+        kp_residual_change: changes[2],
+        ka_scatter: scatter[0],
+        kp_peak_scatter: scatter[1],
+        kp_residual_scatter: scatter[2],
+        tolerance: tol,
+        passed,
+        within_scatter,
+        half_speed: Box::new(h),
+        twin: Some(Box::new(t)),
+    })
 }

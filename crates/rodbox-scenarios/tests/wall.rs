@@ -139,3 +139,27 @@ fn observer_sees_every_sample() {
         assert!(v.iter().enumerate().all(|(i, s)| s.1 == i && s.2 == v.len()), "{} indices", b.direction);
     }
 }
+
+/// `certify` reruns at half speed and as a jittered twin, and its verdicts follow from the numbers.
+#[test]
+fn certify_compares_half_speed_with_the_runs_own_scatter() {
+    let mut s = small(1);
+    s.mode = wall::WallMode::Passive;
+    let full = wall::run(&s, &Control::default()).unwrap();
+    let c = wall::certify(&s, &full, &Control::default()).unwrap();
+    assert_eq!(c.half_speed.branches[0].speed_m_per_s, 0.5 * s.passive_speed_m_per_s);
+    let twin = c.twin.as_ref().unwrap();
+    assert_eq!(twin.spec.initial_jitter_m, 1e-6 * s.diameter);
+    assert_eq!(twin.branches[0].speed_m_per_s, s.passive_speed_m_per_s);
+    // the jitter is tiny but settling is already chaotic: the settled heights agree to 2 %, not to
+    // the jitter, and the twin's results differ (that difference is the scatter being measured)
+    assert!((twin.height_m - full.height_m).abs() < 2e-2 * full.height_m, "{} vs {}", twin.height_m, full.height_m);
+    assert_ne!(twin.k0.to_bits(), full.k0.to_bits());
+    let (ch, sc) = (c.kp_peak_change.unwrap(), c.kp_peak_scatter.unwrap());
+    let expect = (c.half_speed.kp_peak.unwrap() - full.kp_peak.unwrap()).abs() / full.kp_peak.unwrap();
+    assert!((ch - expect).abs() < 1e-12);
+    assert_eq!(c.passed, ch <= 0.03 && c.kp_residual_change.unwrap() <= 0.03);
+    let ok = ch <= 0.03f64.max(2.0 * sc)
+        && c.kp_residual_change.unwrap() <= 0.03f64.max(2.0 * c.kp_residual_scatter.unwrap());
+    assert_eq!(c.within_scatter, ok);
+}
