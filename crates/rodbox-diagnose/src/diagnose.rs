@@ -206,7 +206,8 @@ pub struct DiagnoseConfig {
     pub golden_iters: usize,
     /// Candidates tried (default all: [`Candidate::all`]).
     pub candidates: Vec<Candidate>,
-    /// Factors on the base μ tried with each candidate magnitude (default 0.8, 1, 1.25).
+    /// Factors on the base μ tried with each candidate magnitude (default 0.75, 0.95, 1.15; with 3
+    /// or more, μ is profiled at each magnitude by a parabola through their losses).
     pub mu_factors: Vec<f64>,
     /// Golden-section refinements of the best magnitude between its grid neighbours (default 3).
     pub refine_iters: usize,
@@ -232,7 +233,7 @@ impl Default for DiagnoseConfig {
             mu_range: [0.1, 1.0],
             golden_iters: 8,
             candidates: Candidate::all(),
-            mu_factors: vec![0.8, 1.0, 1.25],
+            mu_factors: vec![0.75, 0.95, 1.15],
             refine_iters: 3,
             model_tolerance: 0.02,
             rate_check: true,
@@ -685,6 +686,69 @@ fn best_and_interval(mut pts: Vec<(f64, f64)>) -> (f64, f64, [f64; 2]) {
     (xb, fb, [lo, hi])
 }
 
+/// Minimum over x of a least-squares parabola through `(x, loss)` points (x = μ): `(x*, loss*)`,
+/// x* clamped to the evaluated range and loss* to [0, the smallest evaluated loss]. With fewer than
+/// 3 points, or a parabola that is not convex, the best evaluated point.
+pub fn parabola_min(pts: &[(f64, f64)]) -> (f64, f64) {
+    let best = pts.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((f64::NAN, f64::NAN));
+    if pts.len() < 3 {
+        return best;
+    }
+    let n = pts.len() as f64;
+    let xm = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    // normal equations of y = a + b·t + c·t², t = x − x̄
+    let (mut s1, mut s2, mut s3, mut s4, mut y0, mut y1, mut y2) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(x, y) in pts {
+        let t = x - xm;
+        s1 += t;
+        s2 += t * t;
+        s3 += t * t * t;
+        s4 += t * t * t * t;
+        y0 += y;
+        y1 += y * t;
+        y2 += y * t * t;
+    }
+    let m = [[n, s1, s2], [s1, s2, s3], [s2, s3, s4]];
+    let det = |m: &[[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(&m);
+    if d.abs() < 1e-300 {
+        return best;
+    }
+    let col = |k: usize| {
+        let mut q = m;
+        for (r, v) in [y0, y1, y2].iter().enumerate() {
+            q[r][k] = *v;
+        }
+        det(&q) / d
+    };
+    let (a, b, c) = (col(0), col(1), col(2));
+    if c <= 0.0 {
+        return best;
+    }
+    let lo = pts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let hi = pts.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+    let t = (-b / (2.0 * c)).clamp(lo - xm, hi - xm);
+    let y = (a + b * t + c * t * t).clamp(0.0, best.1);
+    (xm + t, y)
+}
+
+/// Linear interpolation in sorted-or-not nodes `(x, y)`, constant beyond the ends.
+fn interp(nodes: &[(f64, f64)], x: f64) -> f64 {
+    let mut v: Vec<(f64, f64)> = nodes.to_vec();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    match v.iter().position(|p| p.0 >= x) {
+        None => v.last().map(|p| p.1).unwrap_or(f64::NAN),
+        Some(0) => v[0].1,
+        Some(k) => {
+            let (a, b) = (v[k - 1], v[k]);
+            a.1 + (b.1 - a.1) * (x - a.0) / (b.0 - a.0).max(1e-300)
+        }
+    }
+}
+
 /// Best point of a profile `(x > 0, loss)` and its interval: where the loss, interpolated linearly
 /// in ln x between evaluated points, is below `min + max(1, min/dof)` (Δχ² = 1 scaled by the
 /// reduced chi-square, so that a fit whose residuals exceed their sd gets a proportionally wider
@@ -828,38 +892,36 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             evals.push((*p, l));
         }
         let mag = |p: &Params| cand.magnitude(p);
-        let (best_p, _) = *evals.iter().min_by(|a, b| a.1.total_cmp(&b.1)).expect("grid");
-        let gi = grid.iter().position(|&g| (g - mag(&best_p)).abs() < 1e-12).unwrap_or(0);
+        // Profile over μ: at each magnitude, the minimum over μ of a parabola through the losses at
+        // the μ factors (μ re-optimised for every magnitude without further runs), so that μ does
+        // not stay pinned to a factor grid that may miss the truth.
+        let mut prof: Vec<(f64, f64)> = Vec::new();
+        let mut mu_at: Vec<(f64, f64)> = Vec::new();
+        for &m in &grid {
+            let at: Vec<(f64, f64)> =
+                evals.iter().filter(|(p, _)| (mag(p) - m).abs() < 1e-12).map(|(p, l)| (p.mu, *l)).collect();
+            let (mu_s, l_s) = parabola_min(&at);
+            prof.push((m, l_s));
+            mu_at.push((m.ln(), mu_s));
+        }
+        let mu_of = |m: f64| interp(&mu_at, m.ln());
+        let gi = prof.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).map(|(i, _)| i).unwrap_or(0);
         let lo = grid[gi.saturating_sub(1)];
         let hi = grid[(gi + 1).min(grid.len() - 1)];
         if cfg.refine_iters > 0 && hi > lo {
-            let (l_lo, l_hi) = (lo.ln(), hi.ln());
-            let ev = golden(l_lo, l_hi, cfg.refine_iters.saturating_sub(2), |x| {
-                Ok(loss_cases(&fit_idx, best_p.with(cand, x.exp()))?.0)
+            let ev = golden(lo.ln(), hi.ln(), cfg.refine_iters.saturating_sub(2), |x| {
+                let m = x.exp();
+                Ok(loss_cases(&fit_idx, Params { mu: mu_of(m), ..pb }.with(cand, m))?.0)
             })?;
             for (x, l) in ev {
-                evals.push((best_p.with(cand, x.exp()), l));
-            }
-        }
-        // Profile over μ: the best loss at each magnitude.
-        let mut prof: Vec<(f64, f64)> = Vec::new();
-        for (p, l) in &evals {
-            let m = mag(p);
-            match prof.iter_mut().find(|(x, _)| (x - m).abs() < 1e-12) {
-                Some(e) => e.1 = e.1.min(*l),
-                None => prof.push((m, *l)),
+                prof.push((x.exp(), l));
             }
         }
         let dof = nfit.saturating_sub(2).max(1) as f64;
-        let (mbest, lfit, interval) = profile_interval(prof, dof);
-        let pc = *evals
-            .iter()
-            .filter(|(p, _)| (mag(p) - mbest).abs() < 1e-12)
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(p, _)| p)
-            .expect("best");
+        let (mbest, _, interval) = profile_interval(prof, dof);
+        let pc = Params { mu: mu_of(mbest), ..pb }.with(cand, mbest);
+        let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
         let (lho, zho, _) = loss_cases(&[holdout], pc)?;
-        let (_, zfit_c, _) = loss_cases(&fit_idx, pc)?;
         // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
         // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
         let pairs: Vec<(f64, f64)> = zb_all[holdout]

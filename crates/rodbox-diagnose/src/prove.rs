@@ -97,9 +97,9 @@ pub struct ProveConfig {
 /// The full proof (`rodbox prove`, `just prove`), sized to run in about 25 min on 2 cores: the
 /// reduced rig of [`ProveConfig::quick`] (1 mm gap, short consolidation), 3 normal stresses
 /// (27.24, 108.96, 217.93 kPa; 108.96 held out), 3 mm of shear, every candidate of
-/// [`crate::Candidate::all`] on its plausible grid with μ factors {0.85, 1.15}, golden section on
-/// μ (5 iterations), 2 refinements of the magnitude, the rate check on, and 7 cases: one of each
-/// hidden effect and two null cases.
+/// [`crate::Candidate::all`] on its plausible grid with μ factors {0.75, 0.95, 1.15} (μ profiled
+/// by a parabola at each magnitude), golden section on μ (5 iterations), 2 refinements of the
+/// magnitude, the rate check on, and 9 cases: one or two of each hidden effect and three nulls.
 impl Default for ProveConfig {
     fn default() -> Self {
         let mut d = DiagnoseConfig::default();
@@ -109,7 +109,6 @@ impl Default for ProveConfig {
         s.consolidation.settle_duration_s = 0.03;
         s.consolidation.reference_duration_s = 0.008;
         d.golden_iters = 5;
-        d.mu_factors = vec![0.85, 1.15];
         d.refine_iters = 2;
         Self {
             diagnose: d,
@@ -123,6 +122,8 @@ impl Default for ProveConfig {
                 Hidden::HertzContact,
                 Hidden::None,
                 Hidden::SizeDispersion,
+                Hidden::EndFriction,
+                Hidden::None,
             ],
             seed: 7,
             gen_seed: 1000,

@@ -46,11 +46,12 @@ impl Diagnosis {
         );
         s.push_str("## Final parameters\n\n| parameter | value | interval | unit |\n|---|---|---|---|\n");
         for p in &self.fitted {
-            let _ = writeln!(
-                s,
-                "| {} | {:.4} | [{:.4}, {:.4}] | {} |",
-                p.name, p.value, p.interval[0], p.interval[1], p.unit
-            );
+            let iv = if p.interval.iter().all(|v| v.is_finite()) {
+                format!("[{:.4}, {:.4}]", p.interval[0], p.interval[1])
+            } else {
+                "not profiled".into()
+            };
+            let _ = writeln!(s, "| {} | {:.4} | {iv} | {} |", p.name, p.value, p.unit);
         }
         let e = &self.errors;
         let _ = writeln!(

@@ -203,3 +203,18 @@ fn profile_interval_scales_with_reduced_chi_square_and_resolution() {
     assert_eq!(xb, 2.5);
     assert!((iv[0] - (2.5f64).sqrt()).abs() < 1e-9 && (iv[1] - 12.5f64.sqrt()).abs() < 1e-9, "{iv:?}");
 }
+
+/// μ is profiled at each magnitude by the vertex of a parabola through the losses at the factors.
+#[test]
+fn parabola_profile_finds_the_vertex_and_refuses_extrapolation() {
+    use rodbox_diagnose::diagnose::parabola_min;
+    let f = |x: f64| 4.0 + 300.0 * (x - 0.41).powi(2);
+    let (x, y) = parabola_min(&[(0.3, f(0.3)), (0.38, f(0.38)), (0.46, f(0.46))]);
+    assert!((x - 0.41).abs() < 1e-9 && (y - 4.0).abs() < 1e-9, "{x} {y}");
+    // the vertex outside the evaluated range is clamped to its edge
+    let (x, _) = parabola_min(&[(0.3, f(0.3) + 0.0), (0.33, f(0.33)), (0.36, f(0.36))]);
+    assert!((x - 0.36).abs() < 1e-12);
+    // two points or a concave set: the best evaluated point
+    assert_eq!(parabola_min(&[(0.3, 5.0), (0.4, 3.0)]), (0.4, 3.0));
+    assert_eq!(parabola_min(&[(0.3, 1.0), (0.4, 3.0), (0.5, 1.5)]), (0.3, 1.0));
+}
