@@ -1,11 +1,12 @@
 //! Results must be bitwise identical for 1 and 2 rayon threads (and any other count): every
 //! pass writes each output slot from exactly one chunk and sums in a fixed order, so how rayon
 //! splits the work cannot change a single bit. The 2-thread runs assert that the parallel code
-//! paths are really taken (chunk lengths below the item counts).
+//! paths are really taken (chunk lengths below the item counts). `World::run(n)` fuses the
+//! end of each step with the start of the next; it must give the same bits as `n` single steps.
 use rodbox::bench::{bed_spec, bed_walls, bed_world};
 use rodbox_contact::RollingSpec;
 use rodbox_core::Vec2;
-use rodbox_sim::Simulation;
+use rodbox_sim::{EndFriction, Simulation};
 use rodbox_walls::Control;
 
 /// Everything that evolves, as bits.
@@ -89,4 +90,31 @@ fn moving_wall_with_damping_and_rolling_is_bitwise_identical_for_1_and_2_threads
     let one = squeeze(1);
     let two = squeeze(2);
     assert_same(&one, &two, "moving wall");
+}
+
+/// `run(n)` (the end of a step fused with the start of the next) against `n` calls of `step()`,
+/// with end friction and local damping on (every branch of the fused particle pass).
+#[test]
+fn fused_run_is_bitwise_identical_to_single_steps() {
+    let make = || {
+        let mut spec = bed_spec();
+        spec.local_damping = 0.1;
+        spec.end_friction = EndFriction { mu: 0.3, pressure_pa: 2000.0 };
+        let disks = rodbox_packing::lammps_bed(30, 8, 0.006, 0.00598);
+        Simulation::new(spec, &disks, &bed_walls(30.0 * 0.006)).expect("world")
+    };
+    for threads in [1, 2] {
+        let (fused, single) = in_pool(threads, || {
+            let mut a = make();
+            a.run(3000).expect("run");
+            let mut b = make();
+            for _ in 0..3000 {
+                b.step().expect("step");
+            }
+            assert_eq!(a.steps, b.steps);
+            assert!(a.rebuilds > 1, "the run must cross a neighbour-list rebuild");
+            (state_bits(&a), state_bits(&b))
+        });
+        assert_same(&fused, &single, "run(n) vs n x step()");
+    }
 }

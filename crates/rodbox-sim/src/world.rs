@@ -1,7 +1,6 @@
 //! The world: particles, walls, contact lists and the time step.
 
 use crate::spec::SimSpec;
-use rayon::prelude::*;
 use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, History, LinearModel};
 use rodbox_core::grid::{CellGrid, PairList};
 use rodbox_core::{Disk, InputError, Particles, Real, Vec2};
@@ -127,10 +126,9 @@ pub struct World<M: ContactModel> {
     /// with the zero slot to a common length when that costs little): `nslot[nstart[i]..nstart[i+1]]`.
     nstart: Vec<u32>,
     nslot: Vec<u32>,
-    /// When every row has the same length `kcol`: the slot table column by column
-    /// (`ncol[s * n + i]` = `nslot[i * kcol + s]`), for the vectorised gather.
+    /// When every row has the same length `kcol` (padded): row `i` is
+    /// `nslot[i * kcol..(i + 1) * kcol]`, and the gather loop has a fixed trip count.
     kcol: Option<usize>,
-    ncol: Vec<u32>,
     // particle-wall candidates, sorted by (particle, global segment)
     seg_wall: Vec<u32>,
     seg_a: Vec<Vec2>,
@@ -141,7 +139,15 @@ pub struct World<M: ContactModel> {
     wc_f: Vec<Vec2>,
     wc_t: Vec<Real>,
     wc_q: Vec<Vec2>,
+    /// Rolling moment of each wall contact, and whether it touches (for the wall sums).
+    wc_mr: Vec<Real>,
+    wc_on: Vec<bool>,
     wstart: Vec<u32>,
+    // parallel chunks (see `chunk_plan`), planned for `chunks_for` threads
+    pbounds: Vec<usize>,
+    kbounds: Vec<usize>,
+    cbounds: Vec<usize>,
+    chunks_for: usize,
     // rebuild bookkeeping
     xref: Vec<Real>,
     yref: Vec<Real>,
@@ -239,7 +245,6 @@ impl<M: ContactModel> World<M> {
             nstart: vec![0; n + 1],
             nslot: Vec::new(),
             kcol: None,
-            ncol: Vec::new(),
             seg_wall,
             seg_a: vec![Vec2::ZERO; nseg],
             seg_b: vec![Vec2::ZERO; nseg],
@@ -249,7 +254,13 @@ impl<M: ContactModel> World<M> {
             wc_f: Vec::new(),
             wc_t: Vec::new(),
             wc_q: Vec::new(),
+            wc_mr: Vec::new(),
+            wc_on: Vec::new(),
             wstart: vec![0; n + 1],
+            pbounds: Vec::new(),
+            kbounds: Vec::new(),
+            cbounds: Vec::new(),
+            chunks_for: 0,
             xref: Vec::new(),
             yref: Vec::new(),
             wall_ref: Vec::new(),
@@ -319,11 +330,13 @@ impl<M: ContactModel> World<M> {
         self.p.is_empty()
     }
 
-    /// Chunk lengths `(particles, pairs)` the passes use in the current rayon pool; a length
-    /// below [`World::len`] (or [`World::candidate_pairs`]) means that pass runs in parallel.
-    /// For tests of the parallel path; chunking never changes results.
+    /// Chunk lengths `(particles, pairs)` the passes use in the current rayon pool (the longest
+    /// chunk of each pass); a length below [`World::len`] (or [`World::candidate_pairs`]) means
+    /// that pass runs in parallel. For tests of the parallel path; chunking never changes results.
     pub fn chunk_lengths(&self) -> (usize, usize) {
-        (chunk_len(self.p.len(), PMIN), chunk_len(self.hist.len(), KMIN))
+        let (pb, kb, _) = self.chunk_plan();
+        let longest = |b: &[usize]| b.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
+        (longest(&pb), longest(&kb))
     }
 
     /// True when the pair pass uses the vectorised kernel of the built-in linear law.
@@ -504,43 +517,82 @@ impl<M: ContactModel> World<M> {
             }
             self.nstart.push(self.nslot.len() as u32);
         }
-        self.ncol.clear();
-        if pad {
-            self.kcol = Some(kmax);
-            self.ncol.resize(kmax * n, zero);
-            for i in 0..n {
-                for s in 0..kmax {
-                    self.ncol[s * n + i] = self.nslot[i * kmax + s];
-                }
-            }
-        } else {
-            self.kcol = None;
-        }
+        self.kcol = pad.then_some(kmax);
         self.wc_q.resize(nw, Vec2::ZERO);
+        self.wc_mr.resize(nw, 0.0);
+        self.wc_on.resize(nw, false);
         self.xref.clone_from(&self.p.x);
         self.yref.clone_from(&self.p.y);
         self.wall_ref = self.walls.iter().map(|w| (w.center, w.angle)).collect();
+        self.plan_chunks();
     }
 
     /// Advances `n` steps.
+    ///
+    /// Bitwise the same as `n` calls of [`World::step`], but faster: the last half kick of a
+    /// step and the first half kick and drift of the next are consecutive operations on each
+    /// particle (only the walls' own kick and drift, which depend on the wall forces alone, sit
+    /// between them), so they run in one pass over the particles, and a step has two parallel
+    /// regions (forces; gather + kick + kick + drift) instead of three.
     pub fn run(&mut self, n: u64) -> Result<(), SimError> {
-        for _ in 0..n {
-            self.step()?;
+        if n == 0 {
+            return Ok(());
         }
-        Ok(())
+        if rayon::current_thread_index().is_none() && rayon::current_num_threads() > 1 {
+            // run the whole loop on a worker of the global pool: the fork-joins of every step
+            // are then cheap (a join inside a worker) instead of a blocking cross-thread call
+            return rayon::scope(|_| self.run_steps(n));
+        }
+        self.run_steps(n)
     }
 
     /// One velocity-Verlet step.
     pub fn step(&mut self) -> Result<(), SimError> {
-        let dt = self.dt;
-        let h = 0.5 * dt;
+        self.run(1)
+    }
+
+    fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
+        if self.chunks_for != rayon::current_num_threads() {
+            self.plan_chunks();
+        }
+        let h = 0.5 * self.dt;
+        self.begin_walls();
+        let maxd2 = self.particle_pass(None, true);
+        self.after_drift(maxd2)?;
+        for _ in 1..n {
+            self.end_walls();
+            self.begin_walls();
+            let maxd2 = self.particle_pass(Some(h), true);
+            self.after_drift(maxd2)?;
+        }
+        self.particle_pass(Some(h), false);
+        self.end_walls();
+        Ok(())
+    }
+
+    /// The walls' half kick and drift at the start of a step.
+    fn begin_walls(&mut self) {
+        let (dt, h) = (self.dt, 0.5 * self.dt);
         for w in &mut self.walls {
             w.kick(h);
             w.drift(dt);
         }
-        let maxd2 = self.kick_drift(h, dt);
+    }
+
+    /// The walls' half kick and kinematic update at the end of a step.
+    fn end_walls(&mut self) {
+        let (dt, h) = (self.dt, 0.5 * self.dt);
+        for (w, kn) in self.walls.iter_mut().zip(&self.wall_kn) {
+            w.kick(h);
+            w.update_kinematic(dt, *kn, self.spec.material.thickness);
+        }
+    }
+
+    /// After the drift of a step: step count, checks, neighbour-list rebuild when needed, and
+    /// the forces at the new positions.
+    fn after_drift(&mut self, maxd2: Real) -> Result<(), SimError> {
         self.steps += 1;
-        self.time += dt;
+        self.time += self.dt;
         if !maxd2.is_finite() {
             return Err(self.find_bad());
         }
@@ -554,11 +606,7 @@ impl<M: ContactModel> World<M> {
             self.check_domain()?;
             self.rebuild();
         }
-        self.compute_forces_and_kick(h);
-        for (w, kn) in self.walls.iter_mut().zip(&self.wall_kn) {
-            w.kick(h);
-            w.update_kinematic(dt, *kn, self.spec.material.thickness);
-        }
+        self.force_pass(self.dt);
         Ok(())
     }
 
@@ -581,172 +629,256 @@ impl<M: ContactModel> World<M> {
         Ok(())
     }
 
-    /// First half kick and drift; returns the largest squared displacement since the last
-    /// rebuild (NaN-poisoned: any non-finite position gives a non-finite result).
-    fn kick_drift(&mut self, h: Real, dt: Real) -> Real {
-        let p = &mut self.p;
-        let n = p.len();
-        let cl = chunk_len(n, PMIN);
-        let (xref, yref) = (&self.xref, &self.yref);
-        let ef = self.spec.end_friction;
-        let (rad_all, ef_on) = (&p.radius, ef.is_on() && h > 0.0);
-        let chunk = |c: usize,
-                     x: &mut [Real],
-                     y: &mut [Real],
-                     vx: &mut [Real],
-                     vy: &mut [Real],
-                     om: &mut [Real],
-                     th: &mut [Real],
-                     fx: &[Real],
-                     fy: &[Real],
-                     tq: &[Real],
-                     im: &[Real],
-                     ii: &[Real]|
-         -> Real {
-            let len = x.len();
-            let base = c * cl;
-            let (xr, yr) = (&xref[base..base + len], &yref[base..base + len]);
-            let (y, vx, vy, om, th) = (&mut y[..len], &mut vx[..len], &mut vy[..len], &mut om[..len], &mut th[..len]);
-            let (fx, fy, tq, im, ii) = (&fx[..len], &fy[..len], &tq[..len], &im[..len], &ii[..len]);
-            if ef_on {
-                let rad = &rad_all[base..base + len];
-                for k in 0..len {
-                    vx[k] += h * fx[k] * im[k];
-                    vy[k] += h * fy[k] * im[k];
-                    om[k] += h * tq[k] * ii[k];
-                    end_friction_kick(&ef, h, rad[k], im[k], ii[k], &mut vx[k], &mut vy[k], &mut om[k]);
-                    x[k] += dt * vx[k];
-                    y[k] += dt * vy[k];
-                    th[k] += dt * om[k];
-                }
-            } else {
-                for k in 0..len {
-                    vx[k] += h * fx[k] * im[k];
-                    vy[k] += h * fy[k] * im[k];
-                    om[k] += h * tq[k] * ii[k];
-                    x[k] += dt * vx[k];
-                    y[k] += dt * vy[k];
-                    th[k] += dt * om[k];
-                }
-            }
-            // eight independent lanes so that the max and the finiteness check vectorise; a
-            // non-finite d2 or omega poisons the check sum (0·inf = NaN)
-            let mut m = [0.0 as Real; 8];
-            let mut chk = [0.0 as Real; 8];
-            let lane =
-                |m: &mut [Real; 8], chk: &mut [Real; 8], l: usize, x: Real, xr: Real, y: Real, yr: Real, om: Real| {
-                    let (dx, dy) = (x - xr, y - yr);
-                    let d2 = dx * dx + dy * dy;
-                    chk[l] += 0.0 * (d2 + om);
-                    m[l] = if d2 > m[l] { d2 } else { m[l] };
-                };
-            let n8 = len / 8 * 8;
-            for ((((xc, xrc), yc), yrc), oc) in x[..n8]
-                .chunks_exact(8)
-                .zip(xr[..n8].chunks_exact(8))
-                .zip(y[..n8].chunks_exact(8))
-                .zip(yr[..n8].chunks_exact(8))
-                .zip(om[..n8].chunks_exact(8))
-            {
-                for l in 0..8 {
-                    lane(&mut m, &mut chk, l, xc[l], xrc[l], yc[l], yrc[l], oc[l]);
-                }
-            }
-            for k in n8..len {
-                lane(&mut m, &mut chk, 0, x[k], xr[k], y[k], yr[k], om[k]);
-            }
-            if chk.iter().sum::<Real>().is_nan() {
-                Real::NAN
-            } else {
-                m.iter().fold(0.0, |a: Real, &b| a.max(b))
-            }
-        };
-        let combine = |a: Real, b: Real| if a.is_nan() || b.is_nan() { Real::NAN } else { a.max(b) };
-        if cl < n {
-            p.x.par_chunks_mut(cl)
-                .zip(p.y.par_chunks_mut(cl))
-                .zip(p.vx.par_chunks_mut(cl))
-                .zip(p.vy.par_chunks_mut(cl))
-                .zip(p.omega.par_chunks_mut(cl))
-                .zip(p.theta.par_chunks_mut(cl))
-                .enumerate()
-                .map(|(c, (((((x, y), vx), vy), om), th))| {
-                    let r = c * cl..(c * cl + x.len());
-                    chunk(
-                        c,
-                        x,
-                        y,
-                        vx,
-                        vy,
-                        om,
-                        th,
-                        &p.fx[r.clone()],
-                        &p.fy[r.clone()],
-                        &p.torque[r.clone()],
-                        &p.inv_mass[r.clone()],
-                        &p.inv_inertia[r],
-                    )
-                })
-                .reduce(|| 0.0, combine)
-        } else {
-            chunk(
-                0,
-                &mut p.x,
-                &mut p.y,
-                &mut p.vx,
-                &mut p.vy,
-                &mut p.omega,
-                &mut p.theta,
-                &p.fx,
-                &p.fy,
-                &p.torque,
-                &p.inv_mass,
-                &p.inv_inertia,
-            )
-        }
-    }
-
     /// Forces at the current state without changing velocities (used at construction).
     /// Like LAMMPS' set-up force evaluation, it does not advance the shear history.
     fn compute_forces(&mut self) {
-        self.pair_pass(0.0);
-        self.wall_pass(0.0);
-        self.gather_kick(0.0);
+        if self.chunks_for != rayon::current_num_threads() {
+            self.plan_chunks();
+        }
+        self.force_pass(0.0);
+        self.particle_pass(Some(0.0), false);
     }
 
-    fn compute_forces_and_kick(&mut self, h: Real) {
-        self.pair_pass(self.dt);
-        self.wall_pass(self.dt);
-        self.gather_kick(h);
+    /// Chunk boundaries of the parallel passes for the current rayon pool: particles in equal
+    /// chunks (multiples of 8) for the particle pass; for the force pass, particle boundaries
+    /// that balance the cost (pairs whose first particle is in the chunk, plus wall contacts of
+    /// its particles, weighted by [`WALL_COST`]), as pair and wall-contact index boundaries.
+    fn chunk_plan(&self) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+        let n = self.p.len();
+        let cl = chunk_len(n, PMIN);
+        let mut pb: Vec<usize> = (0..n.div_ceil(cl)).map(|c| c * cl).collect();
+        pb.push(n);
+        if pb.len() < 2 {
+            pb = vec![0, n];
+        }
+        let m = self.pairs.len();
+        let nw = self.wc_p.len();
+        let t = rayon::current_num_threads();
+        let (mut kb, mut cb) = (vec![0], vec![0]);
+        if t > 1 && m >= 2 * KMIN && self.pairs.start.len() == n + 1 && self.wstart.len() == n + 1 {
+            let parts = t.min(m / KMIN).max(1);
+            let cost = |i: usize| self.pairs.start[i] as usize + WALL_COST * self.wstart[i] as usize;
+            let total = cost(n);
+            let mut i = 0;
+            for c in 1..parts {
+                let target = total * c / parts;
+                while i < n && cost(i) < target {
+                    i += 1;
+                }
+                kb.push(self.pairs.start[i] as usize);
+                cb.push(self.wstart[i] as usize);
+            }
+        }
+        kb.push(m);
+        cb.push(nw);
+        (pb, kb, cb)
     }
 
-    fn pair_pass(&mut self, dt: Real) {
-        let m = self.hist.len();
-        let cl = chunk_len(m, KMIN);
+    fn plan_chunks(&mut self) {
+        let (pb, kb, cb) = self.chunk_plan();
+        self.pbounds = pb;
+        self.kbounds = kb;
+        self.cbounds = cb;
+        self.chunks_for = rayon::current_num_threads();
+    }
+
+    /// The particle pass. With `end = Some(h)`: the gather of the force records into each
+    /// particle's force and torque (plus gravity and damping) and the closing half kick `h`
+    /// (`h = 0` at construction). With `drift`: then the opening half kick and the drift of
+    /// the next step, returning the largest squared displacement since the last rebuild
+    /// (NaN-poisoned: any non-finite position or spin gives a non-finite result); 0 without.
+    fn particle_pass(&mut self, end: Option<Real>, drift: bool) -> Real {
+        let (dt, hd) = (self.dt, 0.5 * self.dt);
+        let p = &mut self.p;
+        let g = self.spec.gravity;
+        let alpha = self.spec.local_damping;
+        let drag = self.spec.viscous_drag;
+        let (nstart, nslot, sf, kcol) = (&self.nstart, &self.nslot, &self.sf, self.kcol);
+        let (mass, im_all, ii_all, rad_all) = (&p.mass, &p.inv_mass, &p.inv_inertia, &p.radius);
+        let (xref, yref) = (&self.xref, &self.yref);
+        let ef = self.spec.end_friction;
+        let damped = alpha != 0.0 || drag != 0.0;
+        let chunk = |c: PartMut<'_>| -> Real {
+            let PartMut { base, fx: fxo, fy: fyo, tq: tqo, vx, vy, om, x, y, th } = c;
+            let len = fxo.len();
+            let (fyo, tqo, vx, vy, om) =
+                (&mut fyo[..len], &mut tqo[..len], &mut vx[..len], &mut vy[..len], &mut om[..len]);
+            let (x, y, th) = (&mut x[..len], &mut y[..len], &mut th[..len]);
+            let r = base..base + len;
+            let (mass, im, ii, rad) = (&mass[r.clone()], &im_all[r.clone()], &ii_all[r.clone()], &rad_all[r.clone()]);
+            if let Some(h) = end {
+                // each particle sums its slots in row order (i-role pairs, j-role pairs, walls)
+                // into registers; with padded rows (`kcol`) every row has the same length, so
+                // the inner loop has a fixed trip count
+                let sf = &sf[..];
+                let last = sf.len() - 1;
+                let row_sum = |k: usize, row: &[u32]| {
+                    let (mut ax, mut ay, mut at) = (mass[k] * g.x, mass[k] * g.y, 0.0);
+                    for &q in row {
+                        let r = &sf[((q >> 1) as usize).min(last)];
+                        let j = (q & 1) as usize;
+                        // particle i of the pair gets minus the force on j (x + (-1)·y == x - y)
+                        let sg = if j == 1 { 1.0 } else { -1.0 };
+                        ax += sg * r[0];
+                        ay += sg * r[1];
+                        at += r[2 + j];
+                    }
+                    (ax, ay, at)
+                };
+                match kcol {
+                    Some(kc) if kc > 0 => {
+                        let rows = &nslot[base * kc..(base + len) * kc];
+                        for (k, row) in rows.chunks_exact(kc).enumerate() {
+                            (fxo[k], fyo[k], tqo[k]) = row_sum(k, row);
+                        }
+                    }
+                    _ => {
+                        for k in 0..len {
+                            let i = base + k;
+                            (fxo[k], fyo[k], tqo[k]) = row_sum(k, &nslot[nstart[i] as usize..nstart[i + 1] as usize]);
+                        }
+                    }
+                }
+                if damped {
+                    for k in 0..len {
+                        let (mut fx, mut fy, mut tq) = (fxo[k], fyo[k], tqo[k]);
+                        fx -= drag * vx[k];
+                        fy -= drag * vy[k];
+                        fx -= alpha * fx.abs() * sgn(vx[k]);
+                        fy -= alpha * fy.abs() * sgn(vy[k]);
+                        tq -= alpha * tq.abs() * sgn(om[k]);
+                        fxo[k] = fx;
+                        fyo[k] = fy;
+                        tqo[k] = tq;
+                    }
+                }
+                kick(&ef, h, fxo, fyo, tqo, im, ii, rad, vx, vy, om);
+            }
+            if !drift {
+                return 0.0;
+            }
+            kick(&ef, hd, fxo, fyo, tqo, im, ii, rad, vx, vy, om);
+            for k in 0..len {
+                x[k] += dt * vx[k];
+                y[k] += dt * vy[k];
+                th[k] += dt * om[k];
+            }
+            max_displacement2(x, y, om, &xref[r.clone()], &yref[r])
+        };
+        let whole = PartMut {
+            base: 0,
+            fx: &mut p.fx,
+            fy: &mut p.fy,
+            tq: &mut p.torque,
+            vx: &mut p.vx,
+            vy: &mut p.vy,
+            om: &mut p.omega,
+            x: &mut p.x,
+            y: &mut p.y,
+            th: &mut p.theta,
+        };
+        let pb = &self.pbounds;
+        let combine = |a: Real, b: Real| if a.is_nan() || b.is_nan() { Real::NAN } else { a.max(b) };
+        for_chunks(
+            0,
+            pb.len() - 1,
+            whole,
+            &|s: PartMut<'_>, mid| {
+                let k = pb[mid] - s.base;
+                s.split_at(k)
+            },
+            &chunk,
+            &combine,
+        )
+    }
+
+    /// The force pass: every candidate pair and every particle-wall candidate writes its force
+    /// record (in parallel: chunks of pairs and wall contacts cut at the same particle
+    /// boundaries), then the wall force sums in contact order.
+    fn force_pass(&mut self, dt: Real) {
         let p = &self.p;
+        let m = self.hist.len();
+        let nw = self.wc_p.len();
         let (pi, pj, pmeff, pcn, pct) = (&self.pairs.i, &self.pairs.j, &self.pmeff, &self.pcn, &self.pct);
         let law = self.law;
         let fast = self.fast;
-        let kernel = |base: usize, hist: &mut [History], sf: &mut [[Real; 4]]| {
-            let r = base..base + hist.len();
+        let (wc_p, wc_s, seg_a, seg_b, seg_wall) = (&self.wc_p, &self.wc_s, &self.seg_a, &self.seg_b, &self.seg_wall);
+        let (walls, wall_law) = (&self.walls, &self.wall_law);
+        let chunk = |c: ForceMut<'_>| {
+            let ForceMut { k0, c0, hist, sf, wh, wf, wt, wq, wmr, won, wsf } = c;
+            let r = k0..k0 + hist.len();
             match fast {
                 Some(f) => fast_pairs(&f, p, &pi[r.clone()], &pj[r.clone()], &pcn[r.clone()], &pct[r], dt, hist, sf),
                 None => generic_pairs(&law, p, &pi[r.clone()], &pj[r.clone()], &pmeff[r], dt, hist, sf),
             }
+            for k in 0..wh.len() {
+                let c = c0 + k;
+                let i = wc_p[c] as usize;
+                let s = wc_s[c] as usize;
+                let wi = seg_wall[s] as usize;
+                let pos = p.pos(i);
+                let r = p.radius[i];
+                let (a, b) = (seg_a[s], seg_b[s]);
+                let (q, d2) = closest_point(a, b, pos);
+                if d2 >= r * r {
+                    wh[k] = History::default();
+                    wf[k] = Vec2::ZERO;
+                    wt[k] = 0.0;
+                    wmr[k] = 0.0;
+                    won[k] = false;
+                    wsf[k] = [0.0; 4];
+                    continue;
+                }
+                let d = d2.sqrt();
+                let n = if d > 0.0 { (pos - q) / d } else { rodbox_core::math::perp(b - a).normalize() };
+                let t = rodbox_core::math::perp(n);
+                let wall = &walls[wi];
+                let dv = p.vel(i) - wall.point_velocity(q);
+                let ci = ContactInput {
+                    overlap: r - d,
+                    vn: dv.dot(n),
+                    vt: dv.dot(t) - p.omega[i] * r,
+                    w_rel: p.omega[i] - wall.omega,
+                    m_eff: p.mass[i],
+                    r_eff: r,
+                };
+                let o = wall_law[wi].force(&ci, &mut wh[k], dt);
+                let f = o.fnorm * n + o.ft * t;
+                wf[k] = f;
+                wt[k] = -r * o.ft + o.mroll;
+                wsf[k] = [f.x, f.y, wt[k], wt[k]];
+                wq[k] = q;
+                wmr[k] = o.mroll;
+                won[k] = true;
+            }
         };
-        if cl < m {
-            self.hist
-                .par_chunks_mut(cl)
-                .zip(self.sf[..m].par_chunks_mut(cl))
-                .enumerate()
-                .for_each(|(c, (h, sf))| kernel(c * cl, h, sf));
-        } else {
-            kernel(0, &mut self.hist, &mut self.sf[..m]);
-        }
-    }
-
-    fn wall_pass(&mut self, dt: Real) {
-        let p = &self.p;
+        let (sfp, sfw) = self.sf.split_at_mut(m);
+        let whole = ForceMut {
+            k0: 0,
+            c0: 0,
+            hist: &mut self.hist,
+            sf: sfp,
+            wh: &mut self.wc_hist,
+            wf: &mut self.wc_f,
+            wt: &mut self.wc_t,
+            wq: &mut self.wc_q,
+            wmr: &mut self.wc_mr,
+            won: &mut self.wc_on,
+            wsf: &mut sfw[..nw],
+        };
+        let (kb, cb) = (&self.kbounds, &self.cbounds);
+        for_chunks(
+            0,
+            kb.len() - 1,
+            whole,
+            &|s: ForceMut<'_>, mid| {
+                let (dk, dc) = (kb[mid] - s.k0, cb[mid] - s.c0);
+                s.split_at(dk, dc)
+            },
+            &chunk,
+            &|_, _| (),
+        );
+        // wall sums, in contact order
         for w in &mut self.walls {
             w.force = Vec2::ZERO;
             w.moment = 0.0;
@@ -755,148 +887,18 @@ impl<M: ContactModel> World<M> {
                 *f = Vec2::ZERO;
             }
         }
-        let seg_first = &self.seg_first;
-        let nsf = self.hist.len();
-        for c in 0..self.wc_p.len() {
-            let i = self.wc_p[c] as usize;
-            let s = self.wc_s[c] as usize;
-            let wi = self.seg_wall[s] as usize;
-            let pos = p.pos(i);
-            let r = p.radius[i];
-            let (a, b) = (self.seg_a[s], self.seg_b[s]);
-            let (q, d2) = closest_point(a, b, pos);
-            if d2 >= r * r {
-                self.wc_hist[c] = History::default();
-                self.wc_f[c] = Vec2::ZERO;
-                self.wc_t[c] = 0.0;
-                self.sf[nsf + c] = [0.0; 4];
+        for c in 0..nw {
+            if !self.wc_on[c] {
                 continue;
             }
-            let d = d2.sqrt();
-            let n = if d > 0.0 { (pos - q) / d } else { rodbox_core::math::perp(b - a).normalize() };
-            let t = rodbox_core::math::perp(n);
-            let wall = &self.walls[wi];
-            let dv = p.vel(i) - wall.point_velocity(q);
-            let ci = ContactInput {
-                overlap: r - d,
-                vn: dv.dot(n),
-                vt: dv.dot(t) - p.omega[i] * r,
-                w_rel: p.omega[i] - wall.omega,
-                m_eff: p.mass[i],
-                r_eff: r,
-            };
-            let o = self.wall_law[wi].force(&ci, &mut self.wc_hist[c], dt);
-            let f = o.fnorm * n + o.ft * t;
-            self.wc_f[c] = f;
-            self.wc_t[c] = -r * o.ft + o.mroll;
-            self.sf[nsf + c] = [f.x, f.y, self.wc_t[c], self.wc_t[c]];
-            self.wc_q[c] = q;
+            let s = self.wc_s[c] as usize;
+            let wi = self.seg_wall[s] as usize;
+            let (f, q) = (self.wc_f[c], self.wc_q[c]);
             let wall = &mut self.walls[wi];
             wall.force -= f;
-            wall.moment += (q - wall.center).perp_dot(-f) - o.mroll;
-            wall.seg_force[s - seg_first[wi] as usize] -= f;
+            wall.moment += (q - wall.center).perp_dot(-f) - self.wc_mr[c];
+            wall.seg_force[s - self.seg_first[wi] as usize] -= f;
             wall.n_contacts += 1;
-        }
-    }
-
-    fn gather_kick(&mut self, h: Real) {
-        let p = &mut self.p;
-        let g = self.spec.gravity;
-        let alpha = self.spec.local_damping;
-        let drag = self.spec.viscous_drag;
-        let (nstart, nslot, sf, ncol, kcol) = (&self.nstart, &self.nslot, &self.sf, &self.ncol, self.kcol);
-        let (mass, im, ii, rad_all) = (&p.mass, &p.inv_mass, &p.inv_inertia, &p.radius);
-        let ef = self.spec.end_friction;
-        let ef_on = ef.is_on() && h > 0.0;
-        let n = p.len();
-        let cl = chunk_len(n, PMIN);
-        let damped = alpha != 0.0 || drag != 0.0;
-        let chunk = |c: usize,
-                     fxo: &mut [Real],
-                     fyo: &mut [Real],
-                     tqo: &mut [Real],
-                     vx: &mut [Real],
-                     vy: &mut [Real],
-                     om: &mut [Real]| {
-            let len = fxo.len();
-            let base = c * cl;
-            let (fyo, tqo, vx, vy, om) =
-                (&mut fyo[..len], &mut tqo[..len], &mut vx[..len], &mut vy[..len], &mut om[..len]);
-            let (mass, im, ii) = (&mass[base..base + len], &im[base..base + len], &ii[base..base + len]);
-            for k in 0..len {
-                fxo[k] = mass[k] * g.x;
-                fyo[k] = mass[k] * g.y;
-                tqo[k] = 0.0;
-            }
-            match kcol {
-                Some(kc) => {
-                    // column by column: the same summation order as the row loop below, but a
-                    // loop over particles that vectorises (gathers; clamped index, see fast_pairs)
-                    let last = sf.len() - 1;
-                    for s in 0..kc {
-                        let col = &ncol[s * n + base..s * n + base + len];
-                        for k in 0..len {
-                            let q = col[k];
-                            let r = sf[((q >> 1) as usize).min(last)];
-                            let j_role = q & 1 == 1;
-                            let sg = if j_role { 1.0 } else { -1.0 };
-                            fxo[k] += sg * r[0];
-                            fyo[k] += sg * r[1];
-                            tqo[k] += if j_role { r[3] } else { r[2] };
-                        }
-                    }
-                }
-                None => {
-                    for k in 0..len {
-                        let i = base + k;
-                        for &q in &nslot[nstart[i] as usize..nstart[i + 1] as usize] {
-                            let r = sf[(q >> 1) as usize];
-                            let j_role = q & 1 == 1;
-                            // particle i of the pair gets minus the force on j (x + (-1)·y == x - y)
-                            let sg = if j_role { 1.0 } else { -1.0 };
-                            fxo[k] += sg * r[0];
-                            fyo[k] += sg * r[1];
-                            tqo[k] += if j_role { r[3] } else { r[2] };
-                        }
-                    }
-                }
-            }
-            if damped {
-                for k in 0..len {
-                    let (mut fx, mut fy, mut tq) = (fxo[k], fyo[k], tqo[k]);
-                    fx -= drag * vx[k];
-                    fy -= drag * vy[k];
-                    fx -= alpha * fx.abs() * sgn(vx[k]);
-                    fy -= alpha * fy.abs() * sgn(vy[k]);
-                    tq -= alpha * tq.abs() * sgn(om[k]);
-                    fxo[k] = fx;
-                    fyo[k] = fy;
-                    tqo[k] = tq;
-                }
-            }
-            for k in 0..len {
-                vx[k] += h * fxo[k] * im[k];
-                vy[k] += h * fyo[k] * im[k];
-                om[k] += h * tqo[k] * ii[k];
-            }
-            if ef_on {
-                let rad = &rad_all[base..base + len];
-                for k in 0..len {
-                    end_friction_kick(&ef, h, rad[k], im[k], ii[k], &mut vx[k], &mut vy[k], &mut om[k]);
-                }
-            }
-        };
-        if cl < n {
-            p.fx.par_chunks_mut(cl)
-                .zip(p.fy.par_chunks_mut(cl))
-                .zip(p.torque.par_chunks_mut(cl))
-                .zip(p.vx.par_chunks_mut(cl))
-                .zip(p.vy.par_chunks_mut(cl))
-                .zip(p.omega.par_chunks_mut(cl))
-                .enumerate()
-                .for_each(|(c, (((((fx, fy), tq), vx), vy), om))| chunk(c, fx, fy, tq, vx, vy, om));
-        } else {
-            chunk(0, &mut p.fx, &mut p.fy, &mut p.torque, &mut p.vx, &mut p.vy, &mut p.omega);
         }
     }
 
@@ -1033,6 +1035,201 @@ fn end_friction_kick(
     let dw = h * f * r * (2.0 / 3.0) * ii;
     let w = om.abs();
     *om *= if w > dw { 1.0 - dw / w } else { 0.0 };
+}
+
+/// Cost of a particle-wall contact in the force pass relative to a particle pair, for the
+/// balance of its chunks (a scalar generic-law evaluation against a vectorised pair).
+const WALL_COST: usize = 4;
+
+/// Runs `f` on chunks `lo..hi` of `s` and combines the results: `split(s, mid)` cuts `s` at
+/// the start of chunk `mid`, and the halves run under `rayon::join` (chunk `lo` on the calling
+/// thread). The chunks and the combination order are fixed, whatever the threads do.
+fn for_chunks<S: Send, R: Send>(
+    lo: usize,
+    hi: usize,
+    s: S,
+    split: &(impl Fn(S, usize) -> (S, S) + Sync),
+    f: &(impl Fn(S) -> R + Sync),
+    combine: &(impl Fn(R, R) -> R + Sync),
+) -> R {
+    if hi - lo <= 1 {
+        return f(s);
+    }
+    let mid = (lo + hi) / 2;
+    let (a, b) = split(s, mid);
+    let (ra, rb) =
+        rayon::join(|| for_chunks(lo, mid, a, split, f, combine), || for_chunks(mid, hi, b, split, f, combine));
+    combine(ra, rb)
+}
+
+/// The particle arrays one chunk of the particle pass writes, from particle `base` on.
+struct PartMut<'a> {
+    base: usize,
+    fx: &'a mut [Real],
+    fy: &'a mut [Real],
+    tq: &'a mut [Real],
+    vx: &'a mut [Real],
+    vy: &'a mut [Real],
+    om: &'a mut [Real],
+    x: &'a mut [Real],
+    y: &'a mut [Real],
+    th: &'a mut [Real],
+}
+
+impl<'a> PartMut<'a> {
+    fn split_at(self, k: usize) -> (Self, Self) {
+        let (fx0, fx1) = self.fx.split_at_mut(k);
+        let (fy0, fy1) = self.fy.split_at_mut(k);
+        let (tq0, tq1) = self.tq.split_at_mut(k);
+        let (vx0, vx1) = self.vx.split_at_mut(k);
+        let (vy0, vy1) = self.vy.split_at_mut(k);
+        let (om0, om1) = self.om.split_at_mut(k);
+        let (x0, x1) = self.x.split_at_mut(k);
+        let (y0, y1) = self.y.split_at_mut(k);
+        let (th0, th1) = self.th.split_at_mut(k);
+        (
+            PartMut { base: self.base, fx: fx0, fy: fy0, tq: tq0, vx: vx0, vy: vy0, om: om0, x: x0, y: y0, th: th0 },
+            PartMut {
+                base: self.base + k,
+                fx: fx1,
+                fy: fy1,
+                tq: tq1,
+                vx: vx1,
+                vy: vy1,
+                om: om1,
+                x: x1,
+                y: y1,
+                th: th1,
+            },
+        )
+    }
+}
+
+/// The records one chunk of the force pass writes: pairs from `k0`, wall contacts from `c0`.
+struct ForceMut<'a> {
+    k0: usize,
+    c0: usize,
+    hist: &'a mut [History],
+    sf: &'a mut [[Real; 4]],
+    wh: &'a mut [History],
+    wf: &'a mut [Vec2],
+    wt: &'a mut [Real],
+    wq: &'a mut [Vec2],
+    wmr: &'a mut [Real],
+    won: &'a mut [bool],
+    wsf: &'a mut [[Real; 4]],
+}
+
+impl<'a> ForceMut<'a> {
+    fn split_at(self, dk: usize, dc: usize) -> (Self, Self) {
+        let (h0, h1) = self.hist.split_at_mut(dk);
+        let (s0, s1) = self.sf.split_at_mut(dk);
+        let (wh0, wh1) = self.wh.split_at_mut(dc);
+        let (wf0, wf1) = self.wf.split_at_mut(dc);
+        let (wt0, wt1) = self.wt.split_at_mut(dc);
+        let (wq0, wq1) = self.wq.split_at_mut(dc);
+        let (wm0, wm1) = self.wmr.split_at_mut(dc);
+        let (wo0, wo1) = self.won.split_at_mut(dc);
+        let (ws0, ws1) = self.wsf.split_at_mut(dc);
+        (
+            ForceMut {
+                k0: self.k0,
+                c0: self.c0,
+                hist: h0,
+                sf: s0,
+                wh: wh0,
+                wf: wf0,
+                wt: wt0,
+                wq: wq0,
+                wmr: wm0,
+                won: wo0,
+                wsf: ws0,
+            },
+            ForceMut {
+                k0: self.k0 + dk,
+                c0: self.c0 + dc,
+                hist: h1,
+                sf: s1,
+                wh: wh1,
+                wf: wf1,
+                wt: wt1,
+                wq: wq1,
+                wmr: wm1,
+                won: wo1,
+                wsf: ws1,
+            },
+        )
+    }
+}
+
+/// Half kick `h` of a chunk's velocities by its forces, then the end friction when it acts.
+#[inline(always)]
+fn kick(
+    ef: &crate::EndFriction,
+    h: Real,
+    fx: &[Real],
+    fy: &[Real],
+    tq: &[Real],
+    im: &[Real],
+    ii: &[Real],
+    rad: &[Real],
+    vx: &mut [Real],
+    vy: &mut [Real],
+    om: &mut [Real],
+) {
+    let len = vx.len();
+    let (fx, fy, tq, im, ii, rad, vy, om) =
+        (&fx[..len], &fy[..len], &tq[..len], &im[..len], &ii[..len], &rad[..len], &mut vy[..len], &mut om[..len]);
+    if ef.is_on() && h > 0.0 {
+        for k in 0..len {
+            vx[k] += h * fx[k] * im[k];
+            vy[k] += h * fy[k] * im[k];
+            om[k] += h * tq[k] * ii[k];
+            end_friction_kick(ef, h, rad[k], im[k], ii[k], &mut vx[k], &mut vy[k], &mut om[k]);
+        }
+    } else {
+        for k in 0..len {
+            vx[k] += h * fx[k] * im[k];
+            vy[k] += h * fy[k] * im[k];
+            om[k] += h * tq[k] * ii[k];
+        }
+    }
+}
+
+/// The largest squared displacement of a chunk since the last rebuild, NaN-poisoned: eight
+/// independent lanes so that the max and the finiteness check vectorise; a non-finite d2 or
+/// omega poisons the check sum (0·inf = NaN).
+fn max_displacement2(x: &[Real], y: &[Real], om: &[Real], xr: &[Real], yr: &[Real]) -> Real {
+    let len = x.len();
+    let (y, om, xr, yr) = (&y[..len], &om[..len], &xr[..len], &yr[..len]);
+    let mut m = [0.0 as Real; 8];
+    let mut chk = [0.0 as Real; 8];
+    let lane = |m: &mut [Real; 8], chk: &mut [Real; 8], l: usize, x: Real, xr: Real, y: Real, yr: Real, om: Real| {
+        let (dx, dy) = (x - xr, y - yr);
+        let d2 = dx * dx + dy * dy;
+        chk[l] += 0.0 * (d2 + om);
+        m[l] = if d2 > m[l] { d2 } else { m[l] };
+    };
+    let n8 = len / 8 * 8;
+    for ((((xc, xrc), yc), yrc), oc) in x[..n8]
+        .chunks_exact(8)
+        .zip(xr[..n8].chunks_exact(8))
+        .zip(y[..n8].chunks_exact(8))
+        .zip(yr[..n8].chunks_exact(8))
+        .zip(om[..n8].chunks_exact(8))
+    {
+        for l in 0..8 {
+            lane(&mut m, &mut chk, l, xc[l], xrc[l], yc[l], yrc[l], oc[l]);
+        }
+    }
+    for k in n8..len {
+        lane(&mut m, &mut chk, 0, x[k], xr[k], y[k], yr[k], om[k]);
+    }
+    if chk.iter().sum::<Real>().is_nan() {
+        Real::NAN
+    } else {
+        m.iter().fold(0.0, |a: Real, &b| a.max(b))
+    }
 }
 
 /// The pair kernel for any law: one candidate pair at a time.
