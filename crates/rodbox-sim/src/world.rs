@@ -107,7 +107,11 @@ pub struct World<M: ContactModel> {
     domain: (Vec2, Vec2),
     // particle pairs
     pairs: PairList,
+    /// Contact history of each candidate pair (generic kernel; empty with the fast kernel).
     hist: Vec<History>,
+    /// The fast kernel's history: the shear force `fs` alone, 8 bytes per pair (empty with
+    /// the generic kernel).
+    hfs: Vec<Real>,
     /// Effective mass of each candidate pair (constant between rebuilds).
     pmeff: Vec<Real>,
     /// Damping coefficients `c_n`, `c_t` of each pair (fast kernel only).
@@ -236,6 +240,7 @@ impl<M: ContactModel> World<M> {
             domain,
             pairs: PairList::default(),
             hist: Vec::new(),
+            hfs: Vec::new(),
             pmeff: Vec::new(),
             pcn: Vec::new(),
             pct: Vec::new(),
@@ -399,7 +404,9 @@ impl<M: ContactModel> World<M> {
         let mut new = std::mem::take(&mut self.scratch_pairs);
         self.grid.build(&self.p.x, &self.p.y, &self.p.radius, self.skin, &mut new);
         // merge history: both lists are sorted by (i, j)
-        let mut hist = vec![History::default(); new.len()];
+        let fast = self.fast.is_some();
+        let mut hist = if fast { Vec::new() } else { vec![History::default(); new.len()] };
+        let mut hfs = if fast { vec![0.0; new.len()] } else { Vec::new() };
         let (mut a, mut b) = (0usize, 0usize);
         while a < self.pairs.len() && b < new.len() {
             let ka = (self.pairs.i[a], self.pairs.j[a]);
@@ -408,7 +415,11 @@ impl<M: ContactModel> World<M> {
                 std::cmp::Ordering::Less => a += 1,
                 std::cmp::Ordering::Greater => b += 1,
                 std::cmp::Ordering::Equal => {
-                    hist[b] = self.hist[a];
+                    if fast {
+                        hfs[b] = self.hfs[a];
+                    } else {
+                        hist[b] = self.hist[a];
+                    }
                     a += 1;
                     b += 1;
                 }
@@ -416,6 +427,7 @@ impl<M: ContactModel> World<M> {
         }
         self.scratch_pairs = std::mem::replace(&mut self.pairs, new);
         self.hist = hist;
+        self.hfs = hfs;
         let m = self.pairs.len();
         {
             let im = &self.p.inv_mass;
@@ -797,7 +809,7 @@ impl<M: ContactModel> World<M> {
     /// boundaries), then the wall force sums in contact order.
     fn force_pass(&mut self, dt: Real) {
         let p = &self.p;
-        let m = self.hist.len();
+        let m = self.pairs.len();
         let nw = self.wc_p.len();
         let (pi, pj, pmeff, pcn, pct) = (&self.pairs.i, &self.pairs.j, &self.pmeff, &self.pcn, &self.pct);
         let law = self.law;
@@ -805,10 +817,10 @@ impl<M: ContactModel> World<M> {
         let (wc_p, wc_s, seg_a, seg_b, seg_wall) = (&self.wc_p, &self.wc_s, &self.seg_a, &self.seg_b, &self.seg_wall);
         let (walls, wall_law) = (&self.walls, &self.wall_law);
         let chunk = |c: ForceMut<'_>| {
-            let ForceMut { k0, c0, hist, sf, wh, wf, wt, wq, wmr, won, wsf } = c;
-            let r = k0..k0 + hist.len();
+            let ForceMut { k0, c0, hist, hfs, sf, wh, wf, wt, wq, wmr, won, wsf } = c;
+            let r = k0..k0 + sf.len();
             match fast {
-                Some(f) => fast_pairs(&f, p, &pi[r.clone()], &pj[r.clone()], &pcn[r.clone()], &pct[r], dt, hist, sf),
+                Some(f) => fast_pairs(&f, p, &pi[r.clone()], &pj[r.clone()], &pcn[r.clone()], &pct[r], dt, hfs, sf),
                 None => generic_pairs(&law, p, &pi[r.clone()], &pj[r.clone()], &pmeff[r], dt, hist, sf),
             }
             for k in 0..wh.len() {
@@ -857,6 +869,7 @@ impl<M: ContactModel> World<M> {
             k0: 0,
             c0: 0,
             hist: &mut self.hist,
+            hfs: &mut self.hfs,
             sf: sfp,
             wh: &mut self.wc_hist,
             wf: &mut self.wc_f,
@@ -923,7 +936,8 @@ impl<M: ContactModel> World<M> {
         for k in 0..self.pairs.len() {
             let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
             let ov = p.radius[i] + p.radius[j] - (p.pos(j) - p.pos(i)).length();
-            v.push((ov, self.hist[k], self.law));
+            let h = if self.fast.is_some() { History { fs: self.hfs[k], mr: 0.0 } } else { self.hist[k] };
+            v.push((ov, h, self.law));
         }
         for c in 0..self.wc_p.len() {
             let i = self.wc_p[c] as usize;
@@ -995,6 +1009,7 @@ impl<M: ContactModel> World<M> {
         let n = self.p.len();
         self.pairs = PairList::default();
         self.hist.clear();
+        self.hfs.clear();
         self.wc_p.clear();
         self.wc_s.clear();
         self.wc_hist.clear();
@@ -1110,6 +1125,7 @@ struct ForceMut<'a> {
     k0: usize,
     c0: usize,
     hist: &'a mut [History],
+    hfs: &'a mut [Real],
     sf: &'a mut [[Real; 4]],
     wh: &'a mut [History],
     wf: &'a mut [Vec2],
@@ -1122,7 +1138,9 @@ struct ForceMut<'a> {
 
 impl<'a> ForceMut<'a> {
     fn split_at(self, dk: usize, dc: usize) -> (Self, Self) {
-        let (h0, h1) = self.hist.split_at_mut(dk);
+        // one of the two histories is empty (see `World::hfs`)
+        let (h0, h1) = self.hist.split_at_mut(dk.min(self.hist.len()));
+        let (f0, f1) = self.hfs.split_at_mut(dk.min(self.hfs.len()));
         let (s0, s1) = self.sf.split_at_mut(dk);
         let (wh0, wh1) = self.wh.split_at_mut(dc);
         let (wf0, wf1) = self.wf.split_at_mut(dc);
@@ -1136,6 +1154,7 @@ impl<'a> ForceMut<'a> {
                 k0: self.k0,
                 c0: self.c0,
                 hist: h0,
+                hfs: f0,
                 sf: s0,
                 wh: wh0,
                 wf: wf0,
@@ -1149,6 +1168,7 @@ impl<'a> ForceMut<'a> {
                 k0: self.k0 + dk,
                 c0: self.c0 + dc,
                 hist: h1,
+                hfs: f1,
                 sf: s1,
                 wh: wh1,
                 wf: wf1,
@@ -1290,10 +1310,10 @@ fn fast_pairs(
     pcn: &[Real],
     pct: &[Real],
     dt: Real,
-    hist: &mut [History],
+    hfs: &mut [Real],
     sf: &mut [[Real; 4]],
 ) {
-    let m = hist.len();
+    let m = hfs.len();
     let n = p.x.len();
     if m == 0 || n == 0 {
         return;
@@ -1323,14 +1343,14 @@ fn fast_pairs(
         let fd = -cn[c] * vn;
         let fnorm = fe + fd - f.f0;
         let cap = f.mu * ((fe + f.cap_total * fd).abs() + f.f0);
-        let fs0 = hist[c].fs - f.ks * vt * dt;
+        let fs0 = hfs[c] - f.ks * vt * dt;
         let ft0 = fs0 - ct[c] * vt;
         let slip = ft0.abs() > cap;
         let ft = if slip { cap.copysign(ft0) } else { ft0 };
         let fs = if slip { ft + ct[c] * vt } else { fs0 };
         let ax = fnorm * nx + ft * tx;
         let ay = fnorm * ny + ft * ty;
-        hist[c] = History { fs: if touch { fs } else { 0.0 }, mr: 0.0 };
+        hfs[c] = if touch { fs } else { 0.0 };
         sf[c] = if touch { [ax, ay, -ri * ft - 0.0, -rj * ft + 0.0] } else { [0.0; 4] };
     }
 }
@@ -1379,12 +1399,13 @@ mod tests {
                 let law = LinearModel::new(&spec);
                 let (cn, ct): (Vec<Real>, Vec<Real>) = meff.iter().map(|&me| f.damping_coefficients(me)).unzip();
                 let h0: Vec<History> = (0..m).map(|k| History { fs: fs * (k as Real - 2.0), mr: 0.0 }).collect();
-                let (mut ha, mut hb) = (h0.clone(), h0);
+                let mut ha = h0.clone();
+                let mut hb: Vec<Real> = h0.iter().map(|h| h.fs).collect();
                 let (mut sa, mut sb) = (vec![[0.0; 4]; m], vec![[7.0; 4]; m]);
                 generic_pairs(&law, &p, &pi, &pj, &meff, dt, &mut ha, &mut sa);
                 fast_pairs(&f, &p, &pi, &pj, &cn, &ct, dt, &mut hb, &mut sb);
                 for k in 0..m {
-                    prop_assert_eq!(ha[k].fs.to_bits(), hb[k].fs.to_bits(), "history of pair {}", k);
+                    prop_assert_eq!(ha[k].fs.to_bits(), hb[k].to_bits(), "history of pair {}", k);
                     for c in 0..4 {
                         // +0 and -0 are the same force
                         prop_assert!(sa[k][c] == sb[k][c], "pair {} lane {}: {} vs {}", k, c, sa[k][c], sb[k][c]);
