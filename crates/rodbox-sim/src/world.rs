@@ -117,6 +117,10 @@ pub struct World<M: ContactModel> {
     /// Damping coefficients `c_n`, `c_t` of each pair (fast kernel only).
     pcn: Vec<Real>,
     pct: Vec<Real>,
+    /// Radii of the two particles of each pair (fast kernel only): sequential loads instead
+    /// of two gathers per pair in the gather-bound kernel.
+    pri: Vec<Real>,
+    prj: Vec<Real>,
     /// The fast kernel's law, when the run's law is the built-in linear one.
     fast: Option<FastLinear>,
     seg_first: Vec<u32>,
@@ -244,6 +248,8 @@ impl<M: ContactModel> World<M> {
             pmeff: Vec::new(),
             pcn: Vec::new(),
             pct: Vec::new(),
+            pri: Vec::new(),
+            prj: Vec::new(),
             fast: None,
             seg_first: Vec::new(),
             sf: Vec::new(),
@@ -436,12 +442,17 @@ impl<M: ContactModel> World<M> {
                 .extend(self.pairs.i.iter().zip(&self.pairs.j).map(|(&i, &j)| 1.0 / (im[i as usize] + im[j as usize])));
             self.pcn.clear();
             self.pct.clear();
+            self.pri.clear();
+            self.prj.clear();
             if let Some(f) = self.fast {
                 for &me in &self.pmeff {
                     let (cn, ct) = f.damping_coefficients(me);
                     self.pcn.push(cn);
                     self.pct.push(ct);
                 }
+                let rad = &self.p.radius;
+                self.pri.extend(self.pairs.i.iter().map(|&i| rad[i as usize]));
+                self.prj.extend(self.pairs.j.iter().map(|&j| rad[j as usize]));
             }
         }
         // j-role CSR, pair indices ascending within each row
@@ -812,6 +823,7 @@ impl<M: ContactModel> World<M> {
         let m = self.pairs.len();
         let nw = self.wc_p.len();
         let (pi, pj, pmeff, pcn, pct) = (&self.pairs.i, &self.pairs.j, &self.pmeff, &self.pcn, &self.pct);
+        let (pri, prj) = (&self.pri, &self.prj);
         let law = self.law;
         let fast = self.fast;
         let (wc_p, wc_s, seg_a, seg_b, seg_wall) = (&self.wc_p, &self.wc_s, &self.seg_a, &self.seg_b, &self.seg_wall);
@@ -820,7 +832,17 @@ impl<M: ContactModel> World<M> {
             let ForceMut { k0, c0, hist, hfs, sf, wh, wf, wt, wq, wmr, won, wsf } = c;
             let r = k0..k0 + sf.len();
             match fast {
-                Some(f) => fast_pairs(&f, p, &pi[r.clone()], &pj[r.clone()], &pcn[r.clone()], &pct[r], dt, hfs, sf),
+                Some(f) => {
+                    let d = PairData {
+                        i: &pi[r.clone()],
+                        j: &pj[r.clone()],
+                        cn: &pcn[r.clone()],
+                        ct: &pct[r.clone()],
+                        ri: &pri[r.clone()],
+                        rj: &prj[r],
+                    };
+                    fast_pairs(&f, p, d, dt, hfs, sf)
+                }
                 None => generic_pairs(&law, p, &pi[r.clone()], &pj[r.clone()], &pmeff[r], dt, hist, sf),
             }
             for k in 0..wh.len() {
@@ -1298,33 +1320,35 @@ fn generic_pairs<M: ContactModel>(
     }
 }
 
+/// The constant per-pair inputs of [`fast_pairs`] (set at each list build): particle indices,
+/// damping coefficients, radii.
+struct PairData<'a> {
+    i: &'a [u32],
+    j: &'a [u32],
+    cn: &'a [Real],
+    ct: &'a [Real],
+    ri: &'a [Real],
+    rj: &'a [Real],
+}
+
 /// The pair kernel for the built-in linear law without rolling resistance: one branch-free loop
 /// (contact or not is a select) that the compiler vectorises, particle data fetched with gathers.
 /// Indices are clamped with `min(n - 1)` (a no-op for valid lists) so that the bounds checks fold
 /// away without `unsafe`. Bitwise the same results as [`generic_pairs`] with `LinearModel`.
-fn fast_pairs(
-    f: &FastLinear,
-    p: &Particles,
-    pi: &[u32],
-    pj: &[u32],
-    pcn: &[Real],
-    pct: &[Real],
-    dt: Real,
-    hfs: &mut [Real],
-    sf: &mut [[Real; 4]],
-) {
+fn fast_pairs(f: &FastLinear, p: &Particles, d: PairData<'_>, dt: Real, hfs: &mut [Real], sf: &mut [[Real; 4]]) {
     let m = hfs.len();
     let n = p.x.len();
     if m == 0 || n == 0 {
         return;
     }
     let last = n - 1;
-    let (px, py, pvx, pvy, pom, prad) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.omega[..n], &p.radius[..n]);
-    let (pi, pj, cn, ct, sf) = (&pi[..m], &pj[..m], &pcn[..m], &pct[..m], &mut sf[..m]);
+    let (px, py, pvx, pvy, pom) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.omega[..n]);
+    let (pi, pj, cn, ct, pri, prj, sf) =
+        (&d.i[..m], &d.j[..m], &d.cn[..m], &d.ct[..m], &d.ri[..m], &d.rj[..m], &mut sf[..m]);
     for c in 0..m {
         let i = (pi[c] as usize).min(last);
         let j = (pj[c] as usize).min(last);
-        let (ri, rj) = (prad[i], prad[j]);
+        let (ri, rj) = (pri[c], prj[c]);
         let dx = px[j] - px[i];
         let dy = py[j] - py[i];
         let dvx = pvx[j] - pvx[i];
@@ -1403,7 +1427,10 @@ mod tests {
                 let mut hb: Vec<Real> = h0.iter().map(|h| h.fs).collect();
                 let (mut sa, mut sb) = (vec![[0.0; 4]; m], vec![[7.0; 4]; m]);
                 generic_pairs(&law, &p, &pi, &pj, &meff, dt, &mut ha, &mut sa);
-                fast_pairs(&f, &p, &pi, &pj, &cn, &ct, dt, &mut hb, &mut sb);
+                let ri: Vec<Real> = pi.iter().map(|&i| p.radius[i as usize]).collect();
+                let rj: Vec<Real> = pj.iter().map(|&j| p.radius[j as usize]).collect();
+                let d = PairData { i: &pi, j: &pj, cn: &cn, ct: &ct, ri: &ri, rj: &rj };
+                fast_pairs(&f, &p, d, dt, &mut hb, &mut sb);
                 for k in 0..m {
                     prop_assert_eq!(ha[k].fs.to_bits(), hb[k].to_bits(), "history of pair {}", k);
                     for c in 0..4 {
