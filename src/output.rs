@@ -153,7 +153,12 @@ fn write_wall(dir: &Path, res: &ScenarioResult, r: &WallTestResult) -> Result<()
             b.wall_s
         ));
     }
-    md.push_str("\nI ≤ 1e-3 is necessary, not sufficient, for a rate-independent result: at paper size halving the passive speed changed K_p by about a third (docs/validation.md). Run with `--certify` to check this run.\n");
+    md.push_str(&format!(
+        "\nDamping: settling with local damping α = {:.2}; the branches with α = {:.2} and contact dashpots (critical ratio {:.2} where the model has none). \
+         I ≤ 1e-3 is necessary, not sufficient, for a rate-independent result: with PFC's α = 0.7 while the wall moved, halving the passive speed changed K_p by a third (docs/validation.md). \
+         Run with `--certify` to check this run against half speed and against its own chaotic scatter.\n",
+        r.spec.model.local_damping, r.spec.loading_local_damping, r.spec.contact_damping_ratio
+    ));
     md.push_str("\n![K_h vs dH/H](k_h.svg)\n\n![pressure profile](profile.svg)\n");
     if !r.notes.is_empty() {
         md.push_str("\n## Notes\n\n");
