@@ -1,6 +1,6 @@
-//! Criterion bench of the contact kernel (the linear law on fixed inputs) and of one engine step
+//! Criterion bench of the contact kernel (the linear law on fixed inputs), of one engine step
 #![allow(missing_docs)]
-//! of the peer bed.
+//! of the peer bed, and of a fused 100-step run of it.
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, DampingSpec, History};
 
@@ -39,6 +39,13 @@ fn kernel(c: &mut Criterion) {
     let mut g = c.benchmark_group("engine_step");
     g.throughput(Throughput::Elements(world.len() as u64));
     g.bench_function("bed_2090_step", |b| b.iter(|| world.step().expect("step")));
+    g.finish();
+
+    // `run(n)` fuses the end of a step with the start of the next (two parallel regions per
+    // step instead of three for `step()`): the throughput is per particle-step
+    let mut g = c.benchmark_group("engine_run");
+    g.throughput(Throughput::Elements(100 * world.len() as u64));
+    g.bench_function("bed_2090_run_100_steps", |b| b.iter(|| world.run(100).expect("run")));
     g.finish();
 }
 
