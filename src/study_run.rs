@@ -228,7 +228,7 @@ fn markdown(o: &StudyOutput) -> String {
             if r.flagged { " **flagged**" } else { "" }
         ));
     }
-    md.push_str("\nFlagged rows broke the quasi-static limit (inertial number > 1e-3) in at least one run; they are kept, not hidden, and should be rerun slower. I ≤ 1e-3 is necessary, not sufficient: at paper size, halving the passive wall speed lowered K_p by about a third (docs/validation.md), so passive values at the default speed are upper estimates until a speed-convergence check (`rodbox run … --certify`) passes.\n\n");
+    md.push_str("\nFlagged rows broke the quasi-static limit (inertial number > 1e-3) in at least one run; they are kept, not hidden, and should be rerun slower. I ≤ 1e-3 is necessary, not sufficient: with PFC local damping 0.7 while the wall moved, halving the passive speed lowered K_p by a third; the branches now run with contact dashpots and no local damping, and halving the speed changes the three-seed mean K_p by +8 % (95 % CI −17 to +32 %), inside the seed-to-seed scatter of ~20 % (docs/validation.md). Single runs of a random packing scatter by 6-10 % from chaos alone: read the intervals, not single runs.\n\n");
     md.push_str("## Paper conclusions\n\n| finding | reproduced here | evidence |\n|---|---|---|\n");
     for c in &o.conclusions {
         md.push_str(&format!("| {} | {} | {} |\n", c.claim, c.reproduced, c.evidence));
