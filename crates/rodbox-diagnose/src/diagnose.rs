@@ -209,6 +209,9 @@ pub struct DiagnoseConfig {
     /// Factors on the base μ tried with each candidate magnitude (default 0.75, 0.95, 1.15; with 3
     /// or more, μ is profiled at each magnitude by a parabola through their losses).
     pub mu_factors: Vec<f64>,
+    /// Rounds of extending the μ factors of a magnitude whose best μ is at an edge (default 2).
+    #[serde(default = "two")]
+    pub mu_extend: usize,
     /// Golden-section refinements of the best magnitude between its grid neighbours (default 3).
     pub refine_iters: usize,
     /// Relative model-form tolerance added to every feature's sd, as a fraction of the feature's
@@ -235,12 +238,17 @@ impl Default for DiagnoseConfig {
             candidates: Candidate::all(),
             mu_factors: vec![0.75, 0.95, 1.15],
             refine_iters: 3,
+            mu_extend: 2,
             model_tolerance: 0.02,
             rate_check: true,
             seed: 1,
             dt_safety: None,
         }
     }
+}
+
+fn two() -> usize {
+    2
 }
 
 /// One recording to diagnose, with its packing if the recording comes with one (e.g. the settled
@@ -892,6 +900,46 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             evals.push((*p, l));
         }
         let mag = |p: &Params| cand.magnitude(p);
+        // The base μ absorbed part of the missing effect, so the μ that goes with a magnitude may
+        // lie outside the factors around it: where the best μ of a magnitude is at an edge of the
+        // evaluated μ, extend that side by the factor step (up to `mu_extend` rounds, within
+        // `mu_range`), so the profile brackets its μ instead of clamping to the edge.
+        if cfg.mu_factors.len() >= 2 {
+            let step = (cfg.mu_factors.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                / cfg.mu_factors.iter().cloned().fold(f64::INFINITY, f64::min))
+            .powf(1.0 / (cfg.mu_factors.len() - 1) as f64);
+            for _ in 0..cfg.mu_extend {
+                let mut more: Vec<Params> = Vec::new();
+                for &m in &grid {
+                    let at: Vec<(f64, f64)> =
+                        evals.iter().filter(|(p, _)| (mag(p) - m).abs() < 1e-12).map(|(p, l)| (p.mu, *l)).collect();
+                    let best = at.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).expect("grid");
+                    let lo = at.iter().map(|a| a.0).fold(f64::INFINITY, f64::min);
+                    let hi = at.iter().map(|a| a.0).fold(f64::NEG_INFINITY, f64::max);
+                    let next = if best.0 >= hi {
+                        hi * step
+                    } else if best.0 <= lo {
+                        lo / step
+                    } else {
+                        continue;
+                    };
+                    if next >= cfg.mu_range[0] && next <= cfg.mu_range[1] {
+                        more.push(Params { mu: next, ..pb }.with(cand, m));
+                    }
+                }
+                if more.is_empty() {
+                    break;
+                }
+                let jobs: Vec<(usize, Params)> =
+                    more.iter().flat_map(|&p| fit_idx.iter().map(move |&c| (c, p))).collect();
+                let out = eng.eval(&jobs)?;
+                for (k, p) in more.iter().enumerate() {
+                    let l: f64 =
+                        (0..nf).map(|i| loss_of(&z_vec(&out[k * nf + i].0, &rec[fit_idx[i]].0, &sd[fit_idx[i]]))).sum();
+                    evals.push((*p, l));
+                }
+            }
+        }
         // Profile over μ: at each magnitude, the minimum over μ of a parabola through the losses at
         // the μ factors (μ re-optimised for every magnitude without further runs), so that μ does
         // not stay pinned to a factor grid that may miss the truth.

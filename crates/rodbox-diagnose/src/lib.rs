@@ -21,7 +21,10 @@
 //!    plate pressure λ·σ_n so the friction is proportional to the normal stress), Hertz-type
 //!    contact (reference force F_ref at which the Hertz law has the scenario's kn, Mindlin
 //!    tangential scaling) and size dispersion (δ: diameters `d·(1 − δu)`); each fitted on a grid of
-//!    plausible magnitudes × factors on μ (μ refitted jointly), the best magnitude refined by
+//!    plausible magnitudes × factors on μ (μ refitted jointly: a parabola through the losses at the
+//!    factors gives μ at each magnitude, and a magnitude whose best μ sits at an edge of the
+//!    evaluated μ gets that side extended, since the base μ has absorbed part of the missing
+//!    effect), the best magnitude refined by
 //!    golden section in log space. The interval is where the profile loss is below
 //!    `min + max(1, χ²_min/dof)` (Δχ² = 1 scaled by the reduced chi-square), never narrower than
 //!    the search's resolution (log-midpoints to the neighbours). Candidates are ranked by the

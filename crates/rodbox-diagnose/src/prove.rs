@@ -205,6 +205,7 @@ impl ProveConfig {
         cfg.diagnose.golden_iters = 4;
         cfg.diagnose.mu_factors = vec![0.8, 1.25];
         cfg.diagnose.refine_iters = 0;
+        cfg.diagnose.mu_extend = 0;
         cfg.diagnose.rate_check = false;
         cfg.normal_stresses_kpa = vec![27.24, 108.96];
         cfg.shear_mm = 2.0;

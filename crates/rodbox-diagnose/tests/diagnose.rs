@@ -218,3 +218,48 @@ fn parabola_profile_finds_the_vertex_and_refuses_extrapolation() {
     assert_eq!(parabola_min(&[(0.3, 5.0), (0.4, 3.0)]), (0.4, 3.0));
     assert_eq!(parabola_min(&[(0.3, 1.0), (0.4, 3.0), (0.5, 1.5)]), (0.3, 1.0));
 }
+
+/// Probe (not a check): how much the recovered magnitude of the full proof's cohesion case moves
+/// when only the diagnosis's own packing-perturbation seed changes (the realisation scatter that
+/// the Δχ² interval does not contain).
+/// `cargo test -p rodbox-diagnose --test diagnose -- --ignored --nocapture seed_scatter_probe`
+#[test]
+#[ignore = "probe, minutes"]
+fn seed_scatter_probe() {
+    let seeds: Vec<u64> = if std::env::var("RODBOX_PROBE_MD").is_ok() { vec![1] } else { vec![1, 5] };
+    for seed in seeds {
+        let mut cfg = ProveConfig::default();
+        cfg.cases = vec![Hidden::Cohesion];
+        cfg.diagnose.seed = seed;
+        cfg.diagnose.rate_check = false;
+        let rep = prove(&cfg, &Control::default()).unwrap();
+        let c = &rep.cases[0];
+        println!(
+            "diagnosis seed {seed}: truth {:?}, named {}, recovered {:?}, interval {:?}",
+            c.true_value, c.named, c.recovered, c.interval
+        );
+        if std::env::var("RODBOX_PROBE_MD").is_ok() {
+            println!("{}", rep.diagnoses[0].to_markdown());
+        }
+    }
+}
+
+/// Probe (not a check): features of the full proof's rig with cohesion 3 and 5 N at the
+/// generator's and the diagnosis's time-step safety factors and packing seeds.
+#[test]
+#[ignore = "probe"]
+fn dt_and_seed_probe() {
+    let s = ProveConfig::default().diagnose.scenario;
+    let (disks, w, split) = s.geometry().unwrap();
+    let rig = Rig { width: w, split, shear_mm: 3.0 };
+    for sigma in [27.24, 217.93] {
+        for (f0, dt, seed) in [(3.0, 0.4, 1000), (3.0, 0.5, 1000), (3.0, 0.5, 1), (5.0, 0.5, 1), (3.0, 0.4, 1)] {
+            let p = Params::base(0.3819, 0.0).with(Candidate::Cohesion, f0);
+            let spec = perturbed_spec(&s, &disks, rig, sigma, &p, seed, 1e-4, Some(dt));
+            let c = run_curve(&spec, &Control::default()).unwrap();
+            let f = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
+            let v: Vec<String> = f.values.iter().map(|x| format!("{x:8.3}")).collect();
+            println!("sigma {sigma:6.2} f0 {f0} dt_safety {dt} seed {seed:4}: {}", v.join(" "));
+        }
+    }
+}
