@@ -26,7 +26,7 @@ run file *args:
 peer:
     cargo build --release && bash benches/peer/lammps.sh --pairs 3
 
-# blind proof of the diagnosis (add --quick for the reduced one)
+# blind proof of the diagnosis: the full config takes ~30 min on 2 cores (writes prove.md/json and case_N/ diagnoses); add --quick for the reduced one (~1 min)
 prove *args:
     cargo run --release -- prove {{args}}
 

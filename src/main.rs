@@ -408,6 +408,10 @@ fn main() -> Result<()> {
             std::fs::create_dir_all(&out)?;
             rodbox::output::write_atomic(&out.join("prove.md"), &rep.to_markdown())?;
             rodbox::output::write_atomic(&out.join("prove.json"), &serde_json::to_string_pretty(&rep)?)?;
+            // each blind diagnosis in full (diagnosis.json/.md and the overlays), to see why a case failed
+            for (k, d) in rep.diagnoses.iter().enumerate() {
+                d.write(&out.join(format!("case_{}", k + 1)))?;
+            }
             println!("{}", rep.to_markdown());
         }
         Cmd::Bench { which: BenchCmd::Bed { nx, ny, steps, threads, json } } => {
