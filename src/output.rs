@@ -183,6 +183,7 @@ pub fn packing_name(r: &WallTestResult) -> String {
         rodbox_scenarios::wall::BackfillPacking::Random { seed, porosity, .. } => {
             format!("random {:.1} % seed {seed}", porosity * 100.0)
         }
+        rodbox_scenarios::wall::BackfillPacking::Deposited { seed, .. } => format!("gravity deposition, seed {seed}"),
         rodbox_scenarios::wall::BackfillPacking::Disks { .. } => "from file".into(),
     }
 }

@@ -51,6 +51,17 @@ pub enum BackfillPacking {
         #[serde(default)]
         dispersion: Real,
     },
+    /// Gravity deposition: the rods start on a loose jittered grid (spacing 1.25 d, ±0.1 d) above
+    /// the floor, at rest, and fall and settle under gravity with their friction, as rods poured
+    /// into a box. The porosity is whatever the deposition gives (reported as `settled_porosity`).
+    Deposited {
+        /// Seed of the jitter and of the diameters.
+        #[serde(default)]
+        seed: u64,
+        /// Size dispersion: diameters uniform in d·[1 − dispersion, 1] (default 0).
+        #[serde(default)]
+        dispersion: Real,
+    },
     /// Disks given explicitly (e.g. read by the CLI from a CSV of imaged rods), SI units.
     Disks {
         /// The disks.
@@ -264,6 +275,9 @@ impl WallTestSpec {
         if let BackfillPacking::Square { diameter_spread_m, .. } = self.packing {
             check_range("packing.diameter_spread_m", diameter_spread_m, 0.0, 0.2 * self.diameter, "m")?;
         }
+        if let BackfillPacking::Deposited { dispersion, .. } = self.packing {
+            check_range("packing.dispersion", dispersion, 0.0, 0.5, "")?;
+        }
         if let BackfillPacking::Random { porosity, dispersion, .. } = self.packing {
             check_range("packing.porosity", porosity, 0.12, 0.6, "")?;
             check_range("packing.dispersion", dispersion, 0.0, 0.5, "")?;
@@ -417,6 +431,31 @@ fn build_disks(spec: &WallTestSpec) -> Result<(Vec<Disk>, Real, String), Scenari
             m.dt = None;
             let p = rodbox_packing::random(&rs, &m)?;
             (p.disks, p.porosity, p.porosity_definition)
+        }
+        BackfillPacking::Deposited { seed, dispersion } => {
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(*seed);
+            let n = spec.columns * spec.layers;
+            let sp = 1.25 * d;
+            let per_row = ((spec.columns as Real * d - d) / sp).floor() as usize + 1;
+            let mut disks = Vec::with_capacity(n);
+            let mut solid = 0.0;
+            for k in 0..n {
+                let (i, j) = (k % per_row, k / per_row);
+                let di = d * (1.0 - dispersion * rng.gen::<Real>());
+                let jx = 0.1 * d * (2.0 * rng.gen::<Real>() - 1.0);
+                let jy = 0.1 * d * (2.0 * rng.gen::<Real>() - 1.0);
+                let pos = Vec2::new(0.5 * d + 0.1 * d + i as Real * sp + jx, 0.5 * d + 0.1 * d + j as Real * sp + jy);
+                solid += std::f64::consts::PI * 0.25 * di * di;
+                disks.push(Disk::at_rest(pos, 0.5 * di));
+            }
+            let rows = n.div_ceil(per_row) as Real;
+            let box_area = spec.columns as Real * d * (rows * sp + 0.2 * d);
+            (
+                disks,
+                1.0 - solid / box_area,
+                "1 - (rod area) / (width × height of the loose grid before deposition)".into(),
+            )
         }
         BackfillPacking::Disks { disks } => (disks.clone(), Real::NAN, "not computed for given disks".into()),
     })

@@ -163,3 +163,22 @@ fn certify_compares_half_speed_with_the_runs_own_scatter() {
         && c.kp_residual_change.unwrap() <= 0.03f64.max(2.0 * c.kp_residual_scatter.unwrap());
     assert_eq!(c.within_scatter, ok);
 }
+
+/// Gravity deposition: rods poured from a loose grid settle into a packing whose porosity is that
+/// of the deposition (paper size gives 20.7 %, docs/validation.md); same seed, same bits.
+#[test]
+fn deposited_backfill_settles_reproducibly() {
+    let mut s = small(1);
+    s.packing = BackfillPacking::Deposited { seed: 4, dispersion: 0.0 };
+    s.mode = wall::WallMode::AtRest;
+    s.settle_max_time_s = 0.4;
+    let a = wall::run(&s, &Control::default()).unwrap();
+    let b = wall::run(&s, &Control::default()).unwrap();
+    assert_eq!(a.k0.to_bits(), b.k0.to_bits());
+    // the loose grid (spacing 1.25 d) is far looser than the settled backfill
+    assert!(a.packing_porosity > 0.4, "{}", a.packing_porosity);
+    assert!(a.settled_porosity > 0.1 && a.settled_porosity < 0.3, "settled porosity {}", a.settled_porosity);
+    // the backfill is 6 layers of rods high, give or take the packing
+    assert!(a.height_m > 4.0 * s.diameter && a.height_m < 8.0 * s.diameter, "H = {}", a.height_m);
+    assert!(a.k0 > 0.0);
+}
