@@ -263,3 +263,15 @@ fn dt_and_seed_probe() {
         }
     }
 }
+
+/// Probe (not a check): the first `RODBOX_PROBE_CASES` cases of the full proof (same draws and
+/// noise as the full run), with the current code.
+#[test]
+#[ignore = "probe, minutes"]
+fn first_cases_probe() {
+    let n: usize = std::env::var("RODBOX_PROBE_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(4);
+    let mut cfg = ProveConfig::default();
+    cfg.cases.truncate(n);
+    let rep = prove(&cfg, &Control::default()).unwrap();
+    println!("{}", rep.to_markdown());
+}
