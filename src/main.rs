@@ -29,7 +29,8 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
         /// Write N VTK snapshots per phase (particles, contact forces, walls) into OUT/vtk for
-        /// ParaView (retaining-wall test: at rest, active, passive).
+        /// ParaView (retaining wall: at rest, active, passive; direct shear: each normal stress
+        /// after consolidation and while shearing).
         #[arg(long, value_name = "N")]
         vtk: Option<usize>,
     },

@@ -732,6 +732,8 @@ fn run_one(
         unbalanced_force_ratio: world.unbalanced_force_ratio(),
         platen_stress_kpa: acc.platen_f / nn / area * 1e-3,
     };
+    let phase = format!("sigma_{sigma_kpa}kPa");
+    ctl.observe(&world, &format!("{phase}_consolidated"), 0, 1);
     let mut snaps = vec![snapshot(&world, 0.0, 0.0)];
     let mut snap_at: Vec<Real> = spec.snapshot_displacements_mm.clone();
     snap_at.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
@@ -771,6 +773,7 @@ fn run_one(
             -a.lower / n / area * 1e-3,
             (a.tilt / n).to_degrees(),
         ]);
+        ctl.observe(&world, &phase, r as usize, n_records as usize);
         while snap_next < snap_at.len() && u * 1e3 >= snap_at[snap_next] - 1e-9 {
             snaps.push(snapshot(&world, u * 1e3, (world.walls[PLATEN].center.y - y_ref) * 1e3));
             snap_next += 1;
