@@ -267,18 +267,8 @@ pub fn parse_recording(
     let mut rec =
         Recording { name: file.clone(), normal_stress_kpa: sigma, u_mm: vec![], tau_kpa: vec![], v_mm: vec![] };
     for (ln, l) in lines {
-        let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
-        if f.len() < cols.len() {
-            return Err(RecordingError::RaggedRow { file, line: ln + 1, found: f.len(), expected: cols.len() });
-        }
-        let num = |k: usize| -> Result<f64, RecordingError> {
-            f[k].parse::<f64>().map_err(|_| RecordingError::BadNumber {
-                file: file.clone(),
-                line: ln + 1,
-                column: cols[k].clone(),
-                text: f[k].to_string(),
-            })
-        };
+        let row = Row::split(&file, ln, l, &cols)?;
+        let num = |k: usize| row.num(k);
         rec.u_mm.push(num(cu)? * fu);
         rec.tau_kpa.push(num(ct)? * ft);
         if let Some((k, fv)) = cv {
@@ -300,5 +290,39 @@ impl Recording {
             s.push_str(&format!("{},{},{}\n", self.u_mm[i], self.tau_kpa[i], v));
         }
         s
+    }
+}
+
+/// One data row of a recording: its trimmed cells, refused when it has fewer cells than the
+/// header; [`Row::num`] parses a cell, naming file, line and column on error.
+pub(crate) struct Row<'a> {
+    cells: Vec<&'a str>,
+    file: &'a str,
+    line: usize,
+    cols: &'a [String],
+}
+
+impl<'a> Row<'a> {
+    /// Splits line `ln` (0-based) of `file`.
+    pub(crate) fn split(file: &'a str, ln: usize, text: &'a str, cols: &'a [String]) -> Result<Self, RecordingError> {
+        let cells: Vec<&str> = text.split(',').map(|s| s.trim()).collect();
+        if cells.len() < cols.len() {
+            return Err(RecordingError::RaggedRow {
+                file: file.to_string(),
+                line: ln + 1,
+                found: cells.len(),
+                expected: cols.len(),
+            });
+        }
+        Ok(Self { cells, file, line: ln + 1, cols })
+    }
+    /// The number in cell `k`.
+    pub(crate) fn num(&self, k: usize) -> Result<f64, RecordingError> {
+        self.cells[k].parse::<f64>().map_err(|_| RecordingError::BadNumber {
+            file: self.file.to_string(),
+            line: self.line,
+            column: self.cols[k].clone(),
+            text: self.cells[k].to_string(),
+        })
     }
 }

@@ -171,18 +171,8 @@ pub fn parse_wall_recording(
     };
     let mut rec = WallRecording { name: file.clone(), u_mm: vec![], k: vec![] };
     for (ln, l) in lines {
-        let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
-        if f.len() < cols.len() {
-            return Err(RecordingError::RaggedRow { file, line: ln + 1, found: f.len(), expected: cols.len() });
-        }
-        let num = |k: usize| -> Result<f64, RecordingError> {
-            f[k].parse::<f64>().map_err(|_| RecordingError::BadNumber {
-                file: file.clone(),
-                line: ln + 1,
-                column: cols[k].clone(),
-                text: f[k].to_string(),
-            })
-        };
+        let row = crate::recording::Row::split(&file, ln, l, &cols)?;
+        let num = |k: usize| row.num(k);
         rec.u_mm.push(num(cu)? * fu);
         rec.k.push(num(ck)? * fk);
     }
