@@ -192,7 +192,8 @@ fn end_friction_is_carried_by_the_plates_and_bounded_by_the_cap() {
         let on = plate_share_kpa(&run(&s, &Control::default()).unwrap());
         eprintln!("alpha {alpha}: plate share off {off:.3} kPa, on {on:.3} kPa, cap {cap:.2} kPa");
         assert!(
-            on > 0.1 * cap && on <= 1.05 * cap / (1.0 - alpha),
+            // local damping sees the end friction too, so the plates never carry more than the cap
+            on > 0.1 * cap && on <= 1.05 * cap,
             "alpha {alpha}: plate share {on} kPa, cap {cap} kPa"
         );
     }

@@ -762,7 +762,25 @@ impl<M: ContactModel> World<M> {
                         }
                     }
                 }
-                if damped {
+                if damped && ef.is_on() && h > 0.0 {
+                    // local damping must see the end friction of a sliding rod too (`kick`
+                    // applies it as a velocity projection, outside the stored forces): damp
+                    // F + F_end, then take F_end out again for the projection to put back.
+                    // Without this a sliding rod needed 1/(1 - α) times the friction cap.
+                    for k in 0..len {
+                        let (mut fx, mut fy, tq) = (fxo[k], fyo[k], tqo[k]);
+                        fx -= drag * vx[k];
+                        fy -= drag * vy[k];
+                        let cap = ef.force_cap(rad[k]);
+                        let s = (vx[k] * vx[k] + vy[k] * vy[k]).sqrt();
+                        let (ex, ey) = if s > 0.0 { (-cap * vx[k] / s, -cap * vy[k] / s) } else { (0.0, 0.0) };
+                        let et = -(2.0 / 3.0) * cap * rad[k] * sgn(om[k]);
+                        let (gx, gy, gt) = (fx + ex, fy + ey, tq + et);
+                        fxo[k] = gx - alpha * gx.abs() * sgn(vx[k]) - ex;
+                        fyo[k] = gy - alpha * gy.abs() * sgn(vy[k]) - ey;
+                        tqo[k] = gt - alpha * gt.abs() * sgn(om[k]) - et;
+                    }
+                } else if damped {
                     for k in 0..len {
                         let (mut fx, mut fy, mut tq) = (fxo[k], fyo[k], tqo[k]);
                         fx -= drag * vx[k];

@@ -243,6 +243,23 @@ fn end_friction_is_coulomb_with_exact_stick() {
             assert_eq!(w.p.x[0], 0.0, "a pull below the cap must not move the rod at all");
         }
     }
+    // with local damping α the damping sees the net force including the friction: a rod pulled
+    // by G > F slides at (1 - α)(G - F)/m, and one pulled by G < F still does not move
+    for (g, moves) in [(0.9 * a, false), (1.5 * a, true)] {
+        let mut s = spec;
+        s.local_damping = 0.7;
+        s.gravity = Vec2::new(g, 0.0);
+        let d = [Disk { pos: Vec2::ZERO, radius: r, vel: Vec2::ZERO, omega: 0.0 }];
+        let mut w = Simulation::new(s, &d, &[]).unwrap();
+        w.run(500).unwrap();
+        if moves {
+            let t = w.time;
+            let exact = 0.5 * 0.3 * (g - a) * t * t;
+            assert!((w.p.x[0] - exact).abs() < 5e-3 * exact, "alpha 0.7: x {} vs {exact}", w.p.x[0]);
+        } else {
+            assert_eq!(w.p.x[0], 0.0, "alpha 0.7: a pull below the cap must not move the rod");
+        }
+    }
     // spin: decelerates at (2/3)·F·r / I with I = m r²/2
     let d = [Disk { pos: Vec2::ZERO, radius: r, vel: Vec2::ZERO, omega: 300.0 }];
     let mut w = Simulation::new(spec, &d, &[]).unwrap();
