@@ -228,36 +228,24 @@ fn end_friction_is_coulomb_with_exact_stick() {
     assert!((dist - exact).abs() < 1e-3 * exact, "stop distance {dist} vs {exact}");
     assert_eq!(w.p.vx[0], 0.0);
     assert!((w.p.y[0] / w.p.x[0] - 0.8 / 0.6).abs() < 1e-9, "slides along its velocity");
-    // pulled (gravity as the pulling force) below and above the cap
-    for (g, moves) in [(0.9 * a, false), (1.5 * a, true)] {
-        let mut s = spec;
-        s.gravity = Vec2::new(g, 0.0);
-        let d = [Disk { pos: Vec2::ZERO, radius: r, vel: Vec2::ZERO, omega: 0.0 }];
-        let mut w = Simulation::new(s, &d, &[]).unwrap();
-        w.run(500).unwrap();
-        if moves {
-            let t = w.time;
-            let exact = 0.5 * (g - a) * t * t;
-            assert!((w.p.x[0] - exact).abs() < 1e-6 * exact, "x {} vs {exact}", w.p.x[0]);
-        } else {
-            assert_eq!(w.p.x[0], 0.0, "a pull below the cap must not move the rod at all");
-        }
-    }
-    // with local damping α the damping sees the net force including the friction: a rod pulled
-    // by G > F slides at (1 - α)(G - F)/m, and one pulled by G < F still does not move
-    for (g, moves) in [(0.9 * a, false), (1.5 * a, true)] {
-        let mut s = spec;
-        s.local_damping = 0.7;
-        s.gravity = Vec2::new(g, 0.0);
-        let d = [Disk { pos: Vec2::ZERO, radius: r, vel: Vec2::ZERO, omega: 0.0 }];
-        let mut w = Simulation::new(s, &d, &[]).unwrap();
-        w.run(500).unwrap();
-        if moves {
-            let t = w.time;
-            let exact = 0.5 * 0.3 * (g - a) * t * t;
-            assert!((w.p.x[0] - exact).abs() < 5e-3 * exact, "alpha 0.7: x {} vs {exact}", w.p.x[0]);
-        } else {
-            assert_eq!(w.p.x[0], 0.0, "alpha 0.7: a pull below the cap must not move the rod");
+    // pulled (gravity as the pulling force) below and above the cap; with local damping α the
+    // damping sees the net force including the friction, so a rod pulled by G > F slides at
+    // (1 - α)(G - F)/m (α = 0: exact; α = 0.7: its first half step is undamped, sign(0) = 0)
+    for (alpha, tol) in [(0.0, 1e-6), (0.7, 5e-3)] {
+        for (g, moves) in [(0.9 * a, false), (1.5 * a, true)] {
+            let mut s = spec;
+            s.local_damping = alpha;
+            s.gravity = Vec2::new(g, 0.0);
+            let d = [Disk { pos: Vec2::ZERO, radius: r, vel: Vec2::ZERO, omega: 0.0 }];
+            let mut w = Simulation::new(s, &d, &[]).unwrap();
+            w.run(500).unwrap();
+            if moves {
+                let t = w.time;
+                let exact = 0.5 * (1.0 - alpha) * (g - a) * t * t;
+                assert!((w.p.x[0] - exact).abs() < tol * exact, "alpha {alpha}: x {} vs {exact}", w.p.x[0]);
+            } else {
+                assert_eq!(w.p.x[0], 0.0, "alpha {alpha}: a pull below the cap must not move the rod at all");
+            }
         }
     }
     // spin: decelerates at (2/3)·F·r / I with I = m r²/2
