@@ -12,6 +12,8 @@
 //! paper) or any φ the user gives, with δ = atan(μ_wall).
 
 use crate::common::{mean, Control, Curve, QuasiStatic, ScenarioError};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
 use rodbox_contact::DampingSpec;
 use rodbox_core::{check_positive, check_range, Disk, InputError, Real, Vec2};
 use rodbox_packing::{HexRows, RandomSpec};
@@ -383,21 +385,25 @@ pub struct WallTestResult {
 
 const RIGHT: &str = "retaining_wall";
 
+/// A seeded offset with each component uniform in [-a, a] (x drawn first).
+fn uniform_offset(rng: &mut Pcg64, a: Real) -> Vec2 {
+    let x = a * (2.0 * rng.gen::<Real>() - 1.0);
+    Vec2::new(x, a * (2.0 * rng.gen::<Real>() - 1.0))
+}
+
 fn build_disks(spec: &WallTestSpec) -> Result<(Vec<Disk>, Real, String), ScenarioError> {
     let d = spec.diameter;
     Ok(match &spec.packing {
         BackfillPacking::Square { diameter_spread_m, seed } => {
             let p = rodbox_packing::square(spec.columns, spec.layers, d, Vec2::ZERO);
             if *diameter_spread_m > 0.0 {
-                use rand::{Rng, SeedableRng};
-                let mut rng = rand_pcg::Pcg64::seed_from_u64(*seed);
+                let mut rng = Pcg64::seed_from_u64(*seed);
                 let mut disks = p.disks;
                 let mut solid = 0.0;
                 for k in &mut disks {
                     let di = d - diameter_spread_m * rng.gen::<Real>();
-                    let room = 0.5 * (d - di);
                     k.radius = 0.5 * di;
-                    k.pos += Vec2::new(room * (2.0 * rng.gen::<Real>() - 1.0), room * (2.0 * rng.gen::<Real>() - 1.0));
+                    k.pos += uniform_offset(&mut rng, 0.5 * (d - di));
                     solid += std::f64::consts::PI * k.radius * k.radius;
                 }
                 let box_area = spec.columns as Real * spec.layers as Real * d * d;
@@ -433,8 +439,7 @@ fn build_disks(spec: &WallTestSpec) -> Result<(Vec<Disk>, Real, String), Scenari
             (p.disks, p.porosity, p.porosity_definition)
         }
         BackfillPacking::Deposited { seed, dispersion } => {
-            use rand::{Rng, SeedableRng};
-            let mut rng = rand_pcg::Pcg64::seed_from_u64(*seed);
+            let mut rng = Pcg64::seed_from_u64(*seed);
             let n = spec.columns * spec.layers;
             let sp = 1.25 * d;
             let per_row = ((spec.columns as Real * d - d) / sp).floor() as usize + 1;
@@ -443,9 +448,9 @@ fn build_disks(spec: &WallTestSpec) -> Result<(Vec<Disk>, Real, String), Scenari
             for k in 0..n {
                 let (i, j) = (k % per_row, k / per_row);
                 let di = d * (1.0 - dispersion * rng.gen::<Real>());
-                let jx = 0.1 * d * (2.0 * rng.gen::<Real>() - 1.0);
-                let jy = 0.1 * d * (2.0 * rng.gen::<Real>() - 1.0);
-                let pos = Vec2::new(0.5 * d + 0.1 * d + i as Real * sp + jx, 0.5 * d + 0.1 * d + j as Real * sp + jy);
+                let jit = uniform_offset(&mut rng, 0.1 * d);
+                let pos =
+                    Vec2::new(0.5 * d + 0.1 * d + i as Real * sp + jit.x, 0.5 * d + 0.1 * d + j as Real * sp + jit.y);
                 solid += std::f64::consts::PI * 0.25 * di * di;
                 disks.push(Disk::at_rest(pos, 0.5 * di));
             }
@@ -646,11 +651,9 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
     ctl.report(0.0, "packing");
     let (mut disks, packing_porosity, packing_def) = build_disks(spec)?;
     if spec.initial_jitter_m > 0.0 {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(spec.jitter_seed);
-        let j = spec.initial_jitter_m;
+        let mut rng = Pcg64::seed_from_u64(spec.jitter_seed);
         for d in &mut disks {
-            d.pos += Vec2::new(j * (2.0 * rng.gen::<Real>() - 1.0), j * (2.0 * rng.gen::<Real>() - 1.0));
+            d.pos += uniform_offset(&mut rng, spec.initial_jitter_m);
         }
     }
     let width = spec.columns as Real * spec.diameter;
