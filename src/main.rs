@@ -25,6 +25,12 @@ enum Cmd {
         /// Also rerun at half speed and report the change of K_a, K_p, φ (quasi-static check).
         #[arg(long)]
         certify: bool,
+        /// With --certify (retaining wall): certify by an ensemble of N paired runs (full and
+        /// half speed, rods jittered by 1e-6 d, run in parallel), reporting the mean change with
+        /// its 95 % interval; one random-packing run cannot be certified to 3 % (its own
+        /// chaotic scatter is larger).
+        #[arg(long, value_name = "N", default_value_t = 1, requires = "certify")]
+        members: usize,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -293,7 +299,7 @@ fn study_cmd(
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Run { scenario, out, certify, quiet, vtk } => {
+        Cmd::Run { scenario, out, certify, members, quiet, vtk } => {
             let spec = read_scenario(&scenario)?;
             let out = out.unwrap_or_else(|| PathBuf::from("results").join(scenario.file_stem().unwrap_or_default()));
             let (mut ctl, pb) = progress_control(quiet, "run");
@@ -330,7 +336,7 @@ fn main() -> Result<()> {
             if certify {
                 if let (ScenarioSpec::RetainingWall(s), ScenarioResult::RetainingWall(r)) = (&spec, &res) {
                     let (ctl, pb) = progress_control(quiet, "half speed");
-                    let c = rodbox_scenarios::wall::certify(s, r, &ctl)?;
+                    let c = rodbox_scenarios::wall::certify_ensemble(s, r, members, &ctl)?;
                     if let Some(pb) = &pb {
                         pb.finish_and_clear();
                     }
@@ -354,6 +360,36 @@ fn main() -> Result<()> {
                             "the half-speed change EXCEEDS the run's own chaotic scatter: a rate effect"
                         }
                     );
+                    if let Some(e) = &c.ensemble {
+                        let show = |name: &str, x: &Option<rodbox_scenarios::wall::EnsembleChange>| {
+                            if let Some(x) = x {
+                                println!(
+                                    "         ensemble of {} pairs, {name}: {:.3} -> {:.3} at half speed, mean change \
+                                     {:+.2} % (95 % CI {:+.2} .. {:+.2} %), one run's scatter sd {:.2} %",
+                                    e.members,
+                                    x.mean_full,
+                                    x.mean_half,
+                                    100.0 * x.change,
+                                    100.0 * x.ci95[0],
+                                    100.0 * x.ci95[1],
+                                    100.0 * x.scatter_sd
+                                );
+                            }
+                        };
+                        show("K_a", &e.ka);
+                        show("K_p peak", &e.kp_peak);
+                        show("K_p residual", &e.kp_residual);
+                        println!(
+                            "         ensemble verdict: {}",
+                            if e.passed {
+                                "CERTIFIED: every 95 % interval of the mean change lies within ±3 %"
+                            } else if e.rate_effect_detected {
+                                "RATE EFFECT: a 95 % interval excludes 0"
+                            } else {
+                                "no rate effect detected, but the intervals are wider than ±3 %: add members"
+                            }
+                        );
+                    }
                 } else if let (ScenarioSpec::DirectShear(s), ScenarioResult::DirectShear(r)) = (&spec, &res) {
                     let (ctl, pb) = progress_control(quiet, "half speed");
                     let c = rodbox_scenarios::direct_shear::certify(s, r, &ctl)?;

@@ -845,6 +845,78 @@ pub struct Certification {
     /// The jittered full-speed twin.
     #[serde(default)]
     pub twin: Option<Box<WallTestResult>>,
+    /// The ensemble certification (`members` ≥ 2 paired runs), when asked for.
+    #[serde(default)]
+    pub ensemble: Option<EnsembleCertification>,
+}
+
+/// Certification of a chaotic run by an ensemble: `members` pairs of runs (full speed, half
+/// speed) of the same packing, pair k with its rods moved by 1e-6 d (jitter seed + k; pair 0 is
+/// the run itself and the plain half-speed run). One random-packing run cannot be certified to
+/// 3 %: a 1e-6 d jitter alone moves its K_p by 6-10 % (docs/validation.md). The paired mean
+/// change averages that chaotic scatter out, and its Student-t interval says how well.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnsembleCertification {
+    /// Number of pairs.
+    pub members: usize,
+    /// K_a (active branch), when run.
+    pub ka: Option<EnsembleChange>,
+    /// K_p peak (passive branch), when run.
+    pub kp_peak: Option<EnsembleChange>,
+    /// K_p residual (passive branch), when run.
+    pub kp_residual: Option<EnsembleChange>,
+    /// Tolerance on the mean change (0.03).
+    pub tolerance: Real,
+    /// True when every 95 % interval of the mean change lies inside ±tolerance: certified.
+    pub passed: bool,
+    /// True when some 95 % interval excludes 0: a rate effect is detected.
+    pub rate_effect_detected: bool,
+}
+
+/// One coefficient's paired change over an ensemble.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnsembleChange {
+    /// Mean at full speed (-).
+    pub mean_full: Real,
+    /// Mean at half speed (-).
+    pub mean_half: Real,
+    /// Mean paired change (half − full) / mean_full (-).
+    pub change: Real,
+    /// Its 95 % Student-t interval (-).
+    pub ci95: [Real; 2],
+    /// Relative sd of the full-speed members: the chaotic scatter of one run (-).
+    pub scatter_sd: Real,
+    /// The members' values at full speed (-).
+    pub full: Vec<Real>,
+    /// The members' values at half speed (-).
+    pub half: Vec<Real>,
+}
+
+impl EnsembleChange {
+    /// From paired values (`full[k]`, `half[k]`); `None` with fewer than 2 pairs.
+    pub fn from_pairs(full: &[Real], half: &[Real]) -> Option<Self> {
+        let n = full.len().min(half.len());
+        if n < 2 {
+            return None;
+        }
+        let (full, half) = (&full[..n], &half[..n]);
+        let m0 = mean(full);
+        if m0 == 0.0 || !m0.is_finite() {
+            return None;
+        }
+        let d: Vec<Real> = full.iter().zip(half).map(|(a, b)| (b - a) / m0).collect();
+        let ci = rodbox_theory::mean_ci95(&d).ok()?;
+        let sd = rodbox_theory::sample_std(full).ok()? / m0.abs();
+        Some(EnsembleChange {
+            mean_full: m0,
+            mean_half: mean(half),
+            change: ci.mean,
+            ci95: [ci.lo, ci.hi],
+            scatter_sd: sd,
+            full: full.to_vec(),
+            half: half.to_vec(),
+        })
+    }
 }
 
 /// Reruns `spec` at half speed and as a jittered twin at full speed, and compares with `full`.
@@ -882,5 +954,94 @@ pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Res
         within_scatter,
         half_speed: Box::new(h),
         twin: Some(Box::new(t)),
+        ensemble: None,
     })
+}
+
+/// [`certify`], and with `members` ≥ 2 also the ensemble certification: pairs k = 1 ..
+/// members − 1 (full and half speed, jitter seed + k, pair 1's full run is the twin) run in
+/// parallel on the current rayon pool; results do not depend on the thread count.
+pub fn certify_ensemble(
+    spec: &WallTestSpec,
+    full: &WallTestResult,
+    members: usize,
+    ctl: &Control,
+) -> Result<Certification, ScenarioError> {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    if members > 1000 {
+        return Err(InputError::OutOfRange {
+            field: "certify members".into(),
+            value: members as Real,
+            allowed: "1 ..= 1000".into(),
+        }
+        .into());
+    }
+    let mut c = certify(spec, full, ctl)?;
+    if members < 2 {
+        return Ok(c);
+    }
+    let jittered = |k: usize, speed: Real| {
+        let mut s = spec.clone();
+        s.initial_jitter_m = 1e-6 * spec.diameter;
+        s.jitter_seed = spec.jitter_seed.wrapping_add(k as u64);
+        s.active_speed_m_per_s *= speed;
+        s.passive_speed_m_per_s *= speed;
+        s
+    };
+    let mut jobs: Vec<(usize, bool, WallTestSpec)> = Vec::new();
+    for k in 1..members {
+        if k > 1 {
+            jobs.push((k, false, jittered(k, 1.0)));
+        }
+        jobs.push((k, true, jittered(k, 0.5)));
+    }
+    let quiet = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
+    let done = AtomicUsize::new(0);
+    let total = jobs.len();
+    let runs: Vec<Result<WallTestResult, ScenarioError>> = jobs
+        .par_iter()
+        .map(|(_, _, s)| {
+            let r = run(s, &quiet);
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            ctl.report(d as Real / total as Real, "ensemble");
+            r
+        })
+        .collect();
+    let mut fulls: Vec<&WallTestResult> = vec![full];
+    let mut halves: Vec<&WallTestResult> = vec![&c.half_speed];
+    let twin = c.twin.as_deref().expect("certify runs a twin");
+    fulls.push(twin);
+    let mut partial = false;
+    for ((_, is_half, _), r) in jobs.iter().zip(&runs) {
+        let r = r.as_ref().map_err(|e| ScenarioError::Theory(format!("ensemble member: {e}")))?;
+        partial |= r.partial;
+        if *is_half {
+            halves.push(r);
+        } else {
+            fulls.push(r);
+        }
+    }
+    let col = |rs: &[&WallTestResult], f: fn(&WallTestResult) -> Option<Real>| -> Option<Vec<Real>> {
+        rs.iter().map(|r| f(r)).collect()
+    };
+    let change = |f: fn(&WallTestResult) -> Option<Real>| match (col(&fulls, f), col(&halves, f)) {
+        (Some(a), Some(b)) => EnsembleChange::from_pairs(&a, &b),
+        _ => None,
+    };
+    let (ka, kp_peak, kp_residual) = (change(|r| r.ka), change(|r| r.kp_peak), change(|r| r.kp_residual));
+    let tol = 0.03;
+    let all = [&ka, &kp_peak, &kp_residual];
+    let passed = !partial && all.iter().all(|e| e.as_ref().is_none_or(|e| e.ci95[0] >= -tol && e.ci95[1] <= tol));
+    let rate_effect_detected = all.iter().any(|e| e.as_ref().is_some_and(|e| e.ci95[0] > 0.0 || e.ci95[1] < 0.0));
+    c.ensemble = Some(EnsembleCertification {
+        members: fulls.len().min(halves.len()),
+        ka,
+        kp_peak,
+        kp_residual,
+        tolerance: tol,
+        passed,
+        rate_effect_detected,
+    });
+    Ok(c)
 }

@@ -164,6 +164,49 @@ fn certify_compares_half_speed_with_the_runs_own_scatter() {
     assert_eq!(c.within_scatter, ok);
 }
 
+/// The ensemble certification: pairs (full, half speed) of jittered twins, run in parallel; pair 0
+/// is the run and the plain half-speed run, pair 1's full run is the twin; the interval and the
+/// verdicts follow from the members' numbers, and the members do not depend on the thread count.
+#[test]
+fn ensemble_certification_pairs_jittered_twins() {
+    let mut s = small(1);
+    s.mode = wall::WallMode::Passive;
+    let full = wall::run(&s, &Control::default()).unwrap();
+    let pool = |t: usize| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+    let c = pool(2).install(|| wall::certify_ensemble(&s, &full, 3, &Control::default())).unwrap();
+    let e = c.ensemble.as_ref().expect("ensemble");
+    assert_eq!(e.members, 3);
+    let kp = e.kp_peak.as_ref().expect("passive K_p");
+    assert!(e.ka.is_none(), "no active branch was run");
+    assert_eq!(kp.full[0].to_bits(), full.kp_peak.unwrap().to_bits());
+    assert_eq!(kp.half[0].to_bits(), c.half_speed.kp_peak.unwrap().to_bits());
+    assert_eq!(kp.full[1].to_bits(), c.twin.as_ref().unwrap().kp_peak.unwrap().to_bits());
+    // member 2 is a different twin from member 1, and both are different from the run
+    assert!(kp.full[2] != kp.full[1] && kp.full[2] != kp.full[0], "{:?}", kp.full);
+    let m0 = kp.full.iter().sum::<f64>() / 3.0;
+    let d: Vec<f64> = (0..3).map(|k| (kp.half[k] - kp.full[k]) / m0).collect();
+    let md = d.iter().sum::<f64>() / 3.0;
+    assert!((kp.change - md).abs() < 1e-12, "{} vs {md}", kp.change);
+    let sd = (d.iter().map(|x| (x - md).powi(2)).sum::<f64>() / 2.0).sqrt();
+    let hw = 4.302652729911275 * sd / 3f64.sqrt(); // t(0.975, 2)
+    assert!((kp.ci95[1] - kp.ci95[0] - 2.0 * hw).abs() < 1e-9 * (1.0 + hw), "{:?} vs ±{hw}", kp.ci95);
+    let all = [e.kp_peak.as_ref().unwrap(), e.kp_residual.as_ref().unwrap()];
+    assert_eq!(e.passed, all.iter().all(|x| x.ci95[0] >= -0.03 && x.ci95[1] <= 0.03));
+    assert_eq!(e.rate_effect_detected, all.iter().any(|x| x.ci95[0] > 0.0 || x.ci95[1] < 0.0));
+    // the same members on one thread
+    let c1 = pool(1).install(|| wall::certify_ensemble(&s, &full, 3, &Control::default())).unwrap();
+    let k1 = c1.ensemble.unwrap().kp_peak.unwrap();
+    assert_eq!(
+        k1.full.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        kp.full.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        k1.half.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        kp.half.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    assert!(serde_json::to_string(&c).unwrap().find("NaN").is_none());
+}
+
 /// Gravity deposition: rods poured from a loose grid settle into a packing whose porosity is that
 /// of the deposition (paper size gives 20.7 %, docs/validation.md); same seed, same bits.
 #[test]
