@@ -125,18 +125,16 @@ pub struct World<M: ContactModel> {
     fast: Option<FastLinear>,
     seg_first: Vec<u32>,
     /// Force records `[fx, fy, t_i, t_j]`: record `k < m` is pair k's force on its particle j and
-    /// the torques on i and j, record `m + c` wall contact c's force and torque (twice), and the
-    /// last one stays zero. A slot index `q` in `nslot` means record `q >> 1` seen by particle
-    /// i (`q & 1 == 0`: minus the force, torque `t_i`) or by particle j / the walls' particle
-    /// (`q & 1 == 1`: the force, torque `t_j`).
+    /// the torques on i and j, record `m + c` wall contact c's force on its particle and torque
+    /// (twice), and the last one stays zero. Particle i sums, in this order, its i-role pairs
+    /// (records `pairs.start[i]..pairs.start[i + 1]`, contiguous: minus the force, torque
+    /// `t_i`), its j-role pairs (records `nslot[nstart[i]..nstart[i + 1]]`: the force, torque
+    /// `t_j`) and its wall contacts (records `m + wstart[i]..m + wstart[i + 1]`, contiguous).
+    /// Only the j-role pairs need an index; the gather only loads and adds or subtracts.
     sf: Vec<[Real; 4]>,
-    /// Per-particle rows of slot indices (i-role pairs, j-role pairs, walls, in that order, padded
-    /// with the zero slot to a common length when that costs little): `nslot[nstart[i]..nstart[i+1]]`.
+    /// Rows of j-role pair indices, ascending: `nslot[nstart[i]..nstart[i + 1]]`.
     nstart: Vec<u32>,
     nslot: Vec<u32>,
-    /// When every row has the same length `kcol` (padded): row `i` is
-    /// `nslot[i * kcol..(i + 1) * kcol]`, and the gather loop has a fixed trip count.
-    kcol: Option<usize>,
     // particle-wall candidates, sorted by (particle, global segment)
     seg_wall: Vec<u32>,
     seg_a: Vec<Vec2>,
@@ -255,7 +253,6 @@ impl<M: ContactModel> World<M> {
             sf: Vec::new(),
             nstart: vec![0; n + 1],
             nslot: Vec::new(),
-            kcol: None,
             seg_wall,
             seg_a: vec![Vec2::ZERO; nseg],
             seg_b: vec![Vec2::ZERO; nseg],
@@ -512,35 +509,8 @@ impl<M: ContactModel> World<M> {
         // force slots and per-particle slot rows
         self.sf.clear();
         self.sf.resize(m + nw + 1, [0.0; 4]);
-        let zero = 2 * (m + nw) as u32 + 1;
-        let start = &self.pairs.start;
-        let deg = |i: usize| {
-            (start[i + 1] - start[i] + jstart[i + 1] - jstart[i] + self.wstart[i + 1] - self.wstart[i]) as usize
-        };
-        let kmax = (0..n).map(deg).max().unwrap_or(0);
-        let total: usize = 2 * m + nw;
-        let pad = kmax * n <= 2 * total + n;
-        self.nstart.clear();
-        self.nslot.clear();
-        self.nstart.push(0);
-        for i in 0..n {
-            for q in start[i]..start[i + 1] {
-                self.nslot.push(2 * q);
-            }
-            for &q in &jlist[jstart[i] as usize..jstart[i + 1] as usize] {
-                self.nslot.push(2 * q + 1);
-            }
-            for c in self.wstart[i]..self.wstart[i + 1] {
-                self.nslot.push(2 * (m as u32 + c) + 1);
-            }
-            if pad {
-                for _ in deg(i)..kmax {
-                    self.nslot.push(zero);
-                }
-            }
-            self.nstart.push(self.nslot.len() as u32);
-        }
-        self.kcol = pad.then_some(kmax);
+        self.nstart = jstart;
+        self.nslot = jlist;
         self.wc_q.resize(nw, Vec2::ZERO);
         self.wc_mr.resize(nw, 0.0);
         self.wc_on.resize(nw, false);
@@ -662,10 +632,11 @@ impl<M: ContactModel> World<M> {
         self.particle_pass(Some(0.0), false);
     }
 
-    /// Chunk boundaries of the parallel passes for the current rayon pool: particles in equal
-    /// chunks (multiples of 8) for the particle pass; for the force pass, particle boundaries
-    /// that balance the cost (pairs whose first particle is in the chunk, plus wall contacts of
-    /// its particles, weighted by [`WALL_COST`]), as pair and wall-contact index boundaries.
+    /// Chunk boundaries of the parallel passes for the current rayon pool: particle boundaries
+    /// (multiples of 8) that balance the force pass's cost (pairs whose first particle is in the
+    /// chunk, plus wall contacts of its particles, weighted by [`WALL_COST`]), used by both
+    /// passes (so a thread sums the records it wrote) and given for the force pass as pair and
+    /// wall-contact index boundaries; equal particle chunks when the pairs are too few to split.
     fn chunk_plan(&self) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
         let n = self.p.len();
         let cl = chunk_len(n, PMIN);
@@ -683,13 +654,23 @@ impl<M: ContactModel> World<M> {
             let cost = |i: usize| self.pairs.start[i] as usize + WALL_COST * self.wstart[i] as usize;
             let total = cost(n);
             let mut i = 0;
+            let mut shared = vec![0];
             for c in 1..parts {
                 let target = total * c / parts;
                 while i < n && cost(i) < target {
                     i += 1;
                 }
-                kb.push(self.pairs.start[i] as usize);
-                cb.push(self.wstart[i] as usize);
+                // a multiple of 8 (the particle pass's lanes), strictly increasing
+                let b = (i / 8 * 8).max(shared[shared.len() - 1] + 8).min(n);
+                kb.push(self.pairs.start[b] as usize);
+                cb.push(self.wstart[b] as usize);
+                shared.push(b);
+            }
+            if shared.len() > 1 && shared[shared.len() - 1] < n {
+                // the particle pass uses the same particle boundaries: the records a thread
+                // writes in the force pass (pairs of its particles) are the ones it sums
+                shared.push(n);
+                pb = shared;
             }
         }
         kb.push(m);
@@ -716,7 +697,8 @@ impl<M: ContactModel> World<M> {
         let g = self.spec.gravity;
         let alpha = self.spec.local_damping;
         let drag = self.spec.viscous_drag;
-        let (nstart, nslot, sf, kcol) = (&self.nstart, &self.nslot, &self.sf, self.kcol);
+        let (nstart, nslot, sf) = (&self.nstart, &self.nslot, &self.sf);
+        let (pstart, wstart, m) = (&self.pairs.start, &self.wstart, self.pairs.len());
         let (mass, im_all, ii_all, rad_all) = (&p.mass, &p.inv_mass, &p.inv_inertia, &p.radius);
         let (xref, yref) = (&self.xref, &self.yref);
         let ef = self.spec.end_friction;
@@ -730,37 +712,30 @@ impl<M: ContactModel> World<M> {
             let r = base..base + len;
             let (mass, im, ii, rad) = (&mass[r.clone()], &im_all[r.clone()], &ii_all[r.clone()], &rad_all[r.clone()]);
             if let Some(h) = end {
-                // each particle sums its slots in row order (i-role pairs, j-role pairs, walls)
-                // into registers; with padded rows (`kcol`) every row has the same length, so
-                // the inner loop has a fixed trip count
+                // each particle sums its records in a fixed order: i-role pairs (contiguous,
+                // minus the force: x - y == x + (-1)·y), j-role pairs (indexed), walls
+                // (contiguous), into registers
                 let sf = &sf[..];
-                let last = sf.len() - 1;
-                let row_sum = |k: usize, row: &[u32]| {
+                for k in 0..len {
+                    let i = base + k;
                     let (mut ax, mut ay, mut at) = (mass[k] * g.x, mass[k] * g.y, 0.0);
-                    for &q in row {
-                        let r = &sf[((q >> 1) as usize).min(last)];
-                        let j = (q & 1) as usize;
-                        // particle i of the pair gets minus the force on j (x + (-1)·y == x - y)
-                        let sg = if j == 1 { 1.0 } else { -1.0 };
-                        ax += sg * r[0];
-                        ay += sg * r[1];
-                        at += r[2 + j];
+                    for r in &sf[pstart[i] as usize..pstart[i + 1] as usize] {
+                        ax -= r[0];
+                        ay -= r[1];
+                        at += r[2];
                     }
-                    (ax, ay, at)
-                };
-                match kcol {
-                    Some(kc) if kc > 0 => {
-                        let rows = &nslot[base * kc..(base + len) * kc];
-                        for (k, row) in rows.chunks_exact(kc).enumerate() {
-                            (fxo[k], fyo[k], tqo[k]) = row_sum(k, row);
-                        }
+                    for &q in &nslot[nstart[i] as usize..nstart[i + 1] as usize] {
+                        let r = &sf[q as usize];
+                        ax += r[0];
+                        ay += r[1];
+                        at += r[3];
                     }
-                    _ => {
-                        for k in 0..len {
-                            let i = base + k;
-                            (fxo[k], fyo[k], tqo[k]) = row_sum(k, &nslot[nstart[i] as usize..nstart[i + 1] as usize]);
-                        }
+                    for r in &sf[m + wstart[i] as usize..m + wstart[i + 1] as usize] {
+                        ax += r[0];
+                        ay += r[1];
+                        at += r[3];
                     }
+                    (fxo[k], fyo[k], tqo[k]) = (ax, ay, at);
                 }
                 if damped && ef.is_on() && h > 0.0 {
                     // local damping must see the end friction of a sliding rod too (`kick`
