@@ -15,14 +15,15 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Runs one scenario file (direct shear or retaining wall) and writes its results into --out.
+    /// Runs one scenario file (direct shear, retaining wall or biaxial) and writes its results into --out.
     Run {
         /// Scenario JSON file (see studies/).
         scenario: PathBuf,
         /// Output folder (default: results/<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Also rerun at half speed and report the change of K_a, K_p, φ (quasi-static check).
+        /// Also rerun at half speed and report the change of K_a, K_p, φ (quasi-static check;
+        /// wall and biaxial tests: also a jittered twin, the run's own scatter).
         #[arg(long)]
         certify: bool,
         /// No progress bar.
@@ -193,6 +194,23 @@ fn headline(res: &ScenarioResult) -> String {
             r.coulomb_ka.map_or("-".into(), |v| format!("{v:.3}")),
             r.coulomb_kp.map_or("-".into(), |v| format!("{v:.3}")),
         ),
+        ScenarioResult::Biaxial(r) => format!(
+            "biaxial at σ3 = {:.3} kPa: φ_peak = {:.2}° at ε1 = {:.2} %, φ_residual = {:.2}°, dilatancy at peak {:.2}°, porosity {:.2} % -> {:.2} %; Rankine K_a = {} / K_p = {} (peak), {} / {} (residual), Jaky K0 = {}; I = {:.2e}{}",
+            r.spec.confining_stress_pa / 1e3,
+            r.phi_peak_deg,
+            100.0 * r.axial_strain_at_peak,
+            r.phi_residual_deg,
+            r.dilatancy_angle_at_peak_deg,
+            100.0 * r.packing_porosity,
+            100.0 * r.consolidation.porosity,
+            r.rankine_ka_peak.map_or("-".into(), |v| format!("{v:.3}")),
+            r.rankine_kp_peak.map_or("-".into(), |v| format!("{v:.3}")),
+            r.rankine_ka_residual.map_or("-".into(), |v| format!("{v:.3}")),
+            r.rankine_kp_residual.map_or("-".into(), |v| format!("{v:.3}")),
+            r.jaky_k0_peak.map_or("-".into(), |v| format!("{v:.3}")),
+            r.quasi_static.inertial_number,
+            if r.partial { " (partial)" } else { "" }
+        ),
         ScenarioResult::DirectShear(r) => {
             let v = serde_json::to_value(r).unwrap_or_default();
             format!("Mohr-Coulomb: {}", v.get("mohr_coulomb").map(|m| m.to_string()).unwrap_or_default())
@@ -348,6 +366,33 @@ fn main() -> Result<()> {
                         pc(c.ka_scatter),
                         pc(c.kp_peak_scatter),
                         pc(c.kp_residual_scatter),
+                        if c.within_scatter {
+                            "the half-speed change is within max(3 %, 2 x the run's own chaotic scatter)"
+                        } else {
+                            "the half-speed change EXCEEDS the run's own chaotic scatter: a rate effect"
+                        }
+                    );
+                } else if let (ScenarioSpec::Biaxial(s), ScenarioResult::Biaxial(r)) = (&spec, &res) {
+                    let (ctl, pb) = progress_control(quiet, "half speed");
+                    let c = rodbox_scenarios::biaxial::certify(s, r, &ctl)?;
+                    if let Some(pb) = &pb {
+                        pb.finish_and_clear();
+                    }
+                    rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
+                    println!(
+                        "certify (half speed): φ_peak {:.2}° (change {:.2} %), φ_residual {:.2}° (change {:.2} %) -> {}",
+                        c.half_speed.phi_peak_deg,
+                        100.0 * c.phi_peak_change,
+                        c.half_speed.phi_residual_deg,
+                        100.0 * c.phi_residual_change,
+                        if c.passed { "passed (< 3 %)" } else { "FAILED (>= 3 %)" }
+                    );
+                    println!(
+                        "         (jittered twin, same speed): φ_peak {:.2}° ({:.2} %), φ_residual {:.2}° ({:.2} %) -> {}",
+                        c.twin.phi_peak_deg,
+                        100.0 * c.phi_peak_scatter,
+                        c.twin.phi_residual_deg,
+                        100.0 * c.phi_residual_scatter,
                         if c.within_scatter {
                             "the half-speed change is within max(3 %, 2 x the run's own chaotic scatter)"
                         } else {

@@ -386,12 +386,15 @@ pub struct WallTestResult {
 const RIGHT: &str = "retaining_wall";
 
 /// A seeded offset with each component uniform in [-a, a] (x drawn first).
-fn uniform_offset(rng: &mut Pcg64, a: Real) -> Vec2 {
+pub fn uniform_offset(rng: &mut Pcg64, a: Real) -> Vec2 {
     let x = a * (2.0 * rng.gen::<Real>() - 1.0);
     Vec2::new(x, a * (2.0 * rng.gen::<Real>() - 1.0))
 }
 
-fn build_disks(spec: &WallTestSpec) -> Result<(Vec<Disk>, Real, String), ScenarioError> {
+/// The initial disks of `spec.packing` for `spec.columns × spec.layers` rods of `spec.diameter`
+/// (lower-left corner at the origin), with the packing porosity and its definition. Only the
+/// packing, geometry and `model` fields are read (the biaxial test reuses it).
+pub fn build_disks(spec: &WallTestSpec) -> Result<(Vec<Disk>, Real, String), ScenarioError> {
     let d = spec.diameter;
     Ok(match &spec.packing {
         BackfillPacking::Square { diameter_spread_m, seed } => {
