@@ -318,3 +318,37 @@ fn biaxial_packing_name(p: &rodbox_scenarios::wall::BackfillPacking) -> String {
         P::Disks { disks } => format!("{} disks from file", disks.len()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn biaxial_outputs_are_written() {
+        let mut s = rodbox_scenarios::biaxial::BiaxialSpec::default();
+        s.columns = 8;
+        s.layers = 8;
+        s.confining_stress_pa = 10e3;
+        s.axial_strain_rate = 0.2;
+        s.max_axial_strain = 0.005;
+        s.samples = 10;
+        let r = rodbox_scenarios::biaxial::run(&s, &rodbox_scenarios::Control::default()).unwrap();
+        let dir = std::env::temp_dir().join(format!("rodbox-biaxial-out-{}", std::process::id()));
+        write_scenario(&dir, &ScenarioResult::Biaxial(r)).unwrap();
+        for f in ["result.json", "curves.csv", "report.md", "phi_mob.svg", "stresses.svg", "volumetric_strain.svg"] {
+            assert!(dir.join(f).exists(), "{f} missing");
+        }
+        let csv = std::fs::read_to_string(dir.join("curves.csv")).unwrap();
+        assert!(csv.starts_with("axial_strain,sigma1_kpa,sigma1_bottom_kpa,sigma3_kpa,"), "{csv}");
+        // header, the consolidated state, and `samples` records (one more for a remainder)
+        let n = csv.lines().count();
+        assert!(n == 12 || n == 13, "{n} lines");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
+        assert_eq!(v["scenario"], "biaxial");
+        assert!(v["phi_peak_deg"].is_number() && v["rankine_ka_residual"].is_number());
+        let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+        assert!(md.contains("φ_peak") && md.contains("Consolidation: converged"), "{md}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
