@@ -340,9 +340,7 @@ mod tests {
         }
         let csv = std::fs::read_to_string(dir.join("curves.csv")).unwrap();
         assert!(csv.starts_with("axial_strain,sigma1_kpa,sigma1_bottom_kpa,sigma3_kpa,"), "{csv}");
-        // header, the consolidated state, and `samples` records (one more for a remainder)
-        let n = csv.lines().count();
-        assert!(n == 12 || n == 13, "{n} lines");
+        assert_eq!(csv.lines().count(), 12, "header, the consolidated state and 10 records");
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("result.json")).unwrap()).unwrap();
         assert_eq!(v["scenario"], "biaxial");

@@ -15,9 +15,10 @@
 //!   default (`model.gravity = [0, 0]`; [`SimSpec`]'s own default is (0, −9.81), so a scenario
 //!   file that writes a `model` object should give `gravity` explicitly).
 //! * **Walls**: four rigid frictionless walls at the bounding box of the packing, each extended by
-//!   a third of the specimen's size beyond the corners so that no rod escapes while the walls
-//!   move. The stresses are wall force / (current specimen side × rod length t), the specimen side
-//!   being the distance between the opposite walls (not the longer wall segment).
+//!   the specimen's size beyond the corners so that no rod escapes while the walls move (up to the
+//!   largest allowed axial strain, 0.5). The stresses are wall force / (current specimen side ×
+//!   rod length t), the specimen side being the distance between the opposite walls (not the
+//!   longer wall segment).
 //! * **Stress control**: a stress-controlled wall is a free rigid platen that translates along
 //!   its normal only ([`rodbox_walls::Control::Platen`], no rotation), pushed into the specimen by
 //!   the constant force σ3 × (current specimen side) × t (updated every record interval), with the
@@ -402,7 +403,9 @@ impl Rig {
 
 fn rig_walls(lo: Vec2, hi: Vec2) -> Vec<WallSpec> {
     let size = hi - lo;
-    let e = size.max_element() / 3.0;
+    // at the largest allowed axial strain (0.5) a specimen of constant volume is twice as wide:
+    // walls extended by the specimen's size keep every rod inside
+    let e = size.max_element();
     let (x0, x1, y0, y1) = (lo.x, hi.x, lo.y, hi.y);
     let walls = vec![
         WallSpec::fixed(LEFT, Vec2::new(x0, y0 - e), Vec2::new(x0, y1 + e)),
@@ -627,9 +630,11 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
     let mut curve = Curve::new("shear", &COLUMNS);
     curve.push(record(&w, &rig, &f, w0, h0));
     let ts = Instant::now();
-    let total_steps = ((spec.max_axial_strain * h0 / speed / w.dt).ceil() as u64).max(1);
-    let per_sample = (total_steps / spec.samples as u64).max(1);
-    let n_samples = total_steps.div_ceil(per_sample) as usize;
+    // `samples` records of equal length (the last one too), reaching at least max_axial_strain
+    let needed = ((spec.max_axial_strain * h0 / speed / w.dt).ceil() as u64).max(1);
+    let per_sample = needed.div_ceil(spec.samples as u64);
+    let n_samples = spec.samples;
+    let total_steps = per_sample * n_samples as u64;
     let mut done = 0u64;
     if !partial {
         w.set_local_damping(spec.loading_local_damping);

@@ -64,13 +64,17 @@ fn shear_is_quasi_static_and_keeps_sigma3() {
         column(&r, "sigma1_bottom_kpa"),
         column(&r, "sigma3_kpa"),
     );
+    assert_eq!(eps.len(), 61, "the consolidated state and 60 records");
     assert!((eps.last().unwrap() - 0.06).abs() < 1e-3, "{:?}", eps.last());
     // force balance: the top and bottom walls carry the same force (mean over the shear),
     // and the side walls hold σ3 at every record
     let (m1, m1b) = (s1[1..].iter().sum::<f64>(), s1b[1..].iter().sum::<f64>());
     assert!((m1 / m1b - 1.0).abs() < 0.03, "top {m1} vs bottom {m1b}");
+    let m3 = s3.iter().sum::<f64>() / s3.len() as f64;
+    assert!((m3 / 10.0 - 1.0).abs() < 0.01, "mean σ3 = {m3} kPa");
     for (k, v) in s3.iter().enumerate() {
-        assert!((v / 10.0 - 1.0).abs() < 0.02, "record {k}: σ3 = {v} kPa");
+        // slip events of a 12 × 12 specimen move a side wall's force by a few % in one record
+        assert!((v / 10.0 - 1.0).abs() < 0.05, "record {k}: σ3 = {v} kPa");
     }
     assert!(r.phi_peak_deg > 5.0 && r.phi_peak_deg < 45.0, "{}", r.phi_peak_deg);
     assert!(r.phi_residual_deg <= r.phi_peak_deg + 1e-9);
@@ -118,9 +122,11 @@ fn mean_phi(mu: f64) -> f64 {
 fn friction_angle_rises_with_interparticle_friction() {
     let (free, lo, hi) = (mean_phi(0.0), mean_phi(0.1), mean_phi(0.6));
     eprintln!("mean phi_mob: mu 0 {free:.2}, mu 0.1 {lo:.2}, mu 0.6 {hi:.2} deg");
-    // measured (release, seeds 1 and 2): μ = 0.1 → 8.28 and 7.90, μ = 0.6 → 11.36 and 16.02
+    // measured (means of seeds 1 and 2): μ = 0.1 → 9.00°, μ = 0.6 → 14.24°. Single runs are
+    // chaotic: lengthening the walls beyond the corners alone (no physical change) moved these
+    // means from 8.09° and 13.69°, which is why the bounds leave room.
     assert!(hi > lo + 3.0, "mu 0.6: {hi} vs mu 0.1: {lo}");
-    // frictionless disks: the literature gives sin φ ≈ 0.1 (5.7°); measured 6.64 and 4.63
+    // frictionless disks: the literature gives sin φ ≈ 0.1 (5.7°); measured 5.40° (5.63° before)
     assert!(free < 8.0 && free < lo, "mu 0: {free} (mu 0.1: {lo})");
 }
 
