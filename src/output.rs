@@ -280,7 +280,7 @@ fn write_biaxial(dir: &Path, res: &ScenarioResult, r: &BiaxialResult) -> Result<
         100.0 * r.porosity_end
     ));
     md.push_str(&format!(
-        "Shear: top wall at {:.3} mm/s (ε̇ = {:.3e} 1/s) to ε1 = {:.3}, {} steps; inertial number I = {:.2e} (σ3, d) — {}. Local damping α = {:.2} while consolidating, {:.2} while shearing; contact dashpots of critical ratio {:.2} where the model has none. Paper (direct shear fit): φ = 45.9°, Rankine K_a 0.163, K_p 6.10. Run with `--certify` to compare with half speed and a jittered twin.\n",
+        "Shear: top wall at {:.3} mm/s (ε̇ = {:.3e} 1/s) to ε1 = {:.3}, {} steps; inertial number I = {:.2e} (σ3, d) — {}. Local damping α = {:.2} while consolidating, {:.2} while shearing; contact dashpots of critical ratio {:.2} where the model has none. Paper (direct-shear fit of its dense hexagonal specimen): φ = 45.9°, Rankine K_a 0.163, K_p 6.10. Run with `--certify` to compare with half speed and a jittered twin.\n",
         1e3 * r.axial_speed_m_per_s,
         r.axial_strain_rate_per_s,
         r.spec.max_axial_strain,
