@@ -33,3 +33,8 @@ prove *args:
 # diagnose recordings: just diagnose --scenario test.json --recording a.csv --out DIR
 diagnose *args:
     cargo run --release -- diagnose {{args}}
+
+# an AVX-512 build that lets LLVM use 512-bit vectors (same bits, ~1.15-1.2x faster on the peer
+# bed here; rustc warns that `prefer-256-bit` is an unstable tuning feature): target/wide/release/rodbox
+build-wide:
+    RUSTFLAGS="-C target-cpu=native -C target-feature=-prefer-256-bit" cargo build --release --target-dir target/wide
