@@ -209,14 +209,8 @@ impl BiaxialSpec {
         check_range("consolidation_unbalanced_ratio", self.consolidation_unbalanced_ratio, 1e-8, 1.0, "")?;
         check_positive("consolidation_max_time_s", self.consolidation_max_time_s, "s")?;
         count_in("samples", self.samples, 10, 100_000)?;
+        self.packing.validate(self.diameter)?;
         match &self.packing {
-            BackfillPacking::Square { diameter_spread_m, .. } => {
-                check_range("packing.diameter_spread_m", *diameter_spread_m, 0.0, 0.2 * self.diameter, "m")?;
-            }
-            BackfillPacking::Random { porosity, dispersion, .. } => {
-                check_range("packing.porosity", *porosity, 0.12, 0.6, "")?;
-                check_range("packing.dispersion", *dispersion, 0.0, 0.5, "")?;
-            }
             BackfillPacking::Deposited { .. } => {
                 return Err(InputError::Invalid {
                     field: "packing.type".into(),
@@ -226,16 +220,14 @@ impl BiaxialSpec {
                 }
                 .into());
             }
-            BackfillPacking::Disks { disks } => {
-                if disks.len() < 3 {
-                    return Err(InputError::Invalid {
-                        field: "packing.disks".into(),
-                        message: format!("{} disks; the biaxial test needs at least 3", disks.len()),
-                    }
-                    .into());
+            BackfillPacking::Disks { disks } if disks.len() < 3 => {
+                return Err(InputError::Invalid {
+                    field: "packing.disks".into(),
+                    message: format!("{} disks; the biaxial test needs at least 3", disks.len()),
                 }
+                .into());
             }
-            BackfillPacking::Hexagonal => {}
+            _ => {}
         }
         Ok(())
     }

@@ -274,20 +274,32 @@ impl WallTestSpec {
             }
             .into());
         }
-        if let BackfillPacking::Square { diameter_spread_m, .. } = self.packing {
-            check_range("packing.diameter_spread_m", diameter_spread_m, 0.0, 0.2 * self.diameter, "m")?;
-        }
-        if let BackfillPacking::Deposited { dispersion, .. } = self.packing {
-            check_range("packing.dispersion", dispersion, 0.0, 0.5, "")?;
-        }
-        if let BackfillPacking::Random { porosity, dispersion, .. } = self.packing {
-            check_range("packing.porosity", porosity, 0.12, 0.6, "")?;
-            check_range("packing.dispersion", dispersion, 0.0, 0.5, "")?;
-        }
-        if let BackfillPacking::Disks { disks } = &self.packing {
-            if disks.is_empty() {
-                return Err(InputError::Invalid { field: "packing.disks".into(), message: "no disks".into() }.into());
+        self.packing.validate(self.diameter)?;
+        Ok(())
+    }
+}
+
+impl BackfillPacking {
+    /// Checks the packing's own fields for rods of diameter `diameter` (m), naming the field on
+    /// error (`packing.porosity`, …); shared by every scenario that builds a backfill.
+    pub fn validate(&self, diameter: Real) -> Result<(), InputError> {
+        match self {
+            BackfillPacking::Square { diameter_spread_m, .. } => {
+                check_range("packing.diameter_spread_m", *diameter_spread_m, 0.0, 0.2 * diameter, "m")?;
             }
+            BackfillPacking::Deposited { dispersion, .. } => {
+                check_range("packing.dispersion", *dispersion, 0.0, 0.5, "")?;
+            }
+            BackfillPacking::Random { porosity, dispersion, .. } => {
+                check_range("packing.porosity", *porosity, 0.12, 0.6, "")?;
+                check_range("packing.dispersion", *dispersion, 0.0, 0.5, "")?;
+            }
+            BackfillPacking::Disks { disks } => {
+                if disks.is_empty() {
+                    return Err(InputError::Invalid { field: "packing.disks".into(), message: "no disks".into() });
+                }
+            }
+            BackfillPacking::Hexagonal => {}
         }
         Ok(())
     }
