@@ -189,6 +189,21 @@ fn progress_control(quiet: bool, label: &str) -> (Control, Option<ProgressBar>) 
     (ctl, Some(pb))
 }
 
+/// Runs a certification with its own progress bar and writes it as OUT/certify.json.
+fn certify_with<C: serde::Serialize>(
+    quiet: bool,
+    out: &Path,
+    f: impl FnOnce(&Control) -> Result<C, rodbox_scenarios::ScenarioError>,
+) -> Result<C> {
+    let (ctl, pb) = progress_control(quiet, "half speed");
+    let c = f(&ctl)?;
+    if let Some(pb) = &pb {
+        pb.finish_and_clear();
+    }
+    rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
+    Ok(c)
+}
+
 fn headline(res: &ScenarioResult) -> String {
     match res {
         ScenarioResult::RetainingWall(r) => format!(
@@ -362,12 +377,8 @@ fn main() -> Result<()> {
             println!("{}", headline(&res));
             if certify {
                 if let (ScenarioSpec::RetainingWall(s), ScenarioResult::RetainingWall(r)) = (&spec, &res) {
-                    let (ctl, pb) = progress_control(quiet, "half speed");
-                    let c = rodbox_scenarios::wall::certify_ensemble(s, r, members, &ctl)?;
-                    if let Some(pb) = &pb {
-                        pb.finish_and_clear();
-                    }
-                    rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
+                    let c =
+                        certify_with(quiet, &out, |ctl| rodbox_scenarios::wall::certify_ensemble(s, r, members, ctl))?;
                     let pc = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.2} %", 100.0 * v));
                     println!(
                         "certify (half speed): change K_a {}, K_p peak {}, K_p residual {} -> {}",
@@ -418,12 +429,7 @@ fn main() -> Result<()> {
                         );
                     }
                 } else if let (ScenarioSpec::Biaxial(s), ScenarioResult::Biaxial(r)) = (&spec, &res) {
-                    let (ctl, pb) = progress_control(quiet, "half speed");
-                    let c = rodbox_scenarios::biaxial::certify(s, r, &ctl)?;
-                    if let Some(pb) = &pb {
-                        pb.finish_and_clear();
-                    }
-                    rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
+                    let c = certify_with(quiet, &out, |ctl| rodbox_scenarios::biaxial::certify(s, r, ctl))?;
                     println!(
                         "certify (half speed): φ_peak {:.2}° (change {:.2} %), φ_residual {:.2}° (change {:.2} %) -> {}",
                         c.half_speed.phi_peak_deg,
@@ -445,12 +451,7 @@ fn main() -> Result<()> {
                         }
                     );
                 } else if let (ScenarioSpec::DirectShear(s), ScenarioResult::DirectShear(r)) = (&spec, &res) {
-                    let (ctl, pb) = progress_control(quiet, "half speed");
-                    let c = rodbox_scenarios::direct_shear::certify(s, r, &ctl)?;
-                    if let Some(pb) = &pb {
-                        pb.finish_and_clear();
-                    }
-                    rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
+                    let c = certify_with(quiet, &out, |ctl| rodbox_scenarios::direct_shear::certify(s, r, ctl))?;
                     println!(
                         "certify (half speed): change of phi {}, largest change of a peak {:.2} % -> {}",
                         c.phi_change.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
