@@ -1,6 +1,6 @@
 //! The diagnosis: base calibration, standardised region residuals, candidate physics, acceptance.
 
-use crate::features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS};
+use crate::features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
 use crate::recording::Recording;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -214,6 +214,15 @@ pub struct DiagnoseConfig {
     pub mu_extend: usize,
     /// Golden-section refinements of the best magnitude between its grid neighbours (default 3).
     pub refine_iters: usize,
+    /// Δχ² of the magnitude interval before the reduced-chi-square scaling (default 4: 2 sd,
+    /// about 95 %).
+    #[serde(default = "four")]
+    pub interval_delta_chi2: f64,
+    /// Extra packing seeds on which the accepted candidate's magnitude is refitted to measure the
+    /// realisation error of the fit (default 2; 0 = the profile interval alone). See
+    /// [`realisation_interval`].
+    #[serde(default = "two")]
+    pub interval_seeds: usize,
     /// Relative model-form tolerance added to every feature's sd, as a fraction of the feature's
     /// mean magnitude over the recordings (default 0.02).
     pub model_tolerance: f64,
@@ -239,6 +248,8 @@ impl Default for DiagnoseConfig {
             mu_factors: vec![0.75, 0.95, 1.15],
             refine_iters: 3,
             mu_extend: 2,
+            interval_delta_chi2: 4.0,
+            interval_seeds: 2,
             model_tolerance: 0.02,
             rate_check: true,
             seed: 1,
@@ -249,6 +260,10 @@ impl Default for DiagnoseConfig {
 
 fn two() -> usize {
     2
+}
+
+fn four() -> f64 {
+    4.0
 }
 
 /// One recording to diagnose, with its packing if the recording comes with one (e.g. the settled
@@ -321,9 +336,11 @@ pub struct CandidateResult {
     pub unit: String,
     /// Fitted magnitude.
     pub value: f64,
-    /// Interval of the magnitude: the profile loss (min over μ) below `min + max(1, χ²/dof)` (a
-    /// Δχ² of 1 scaled by the fit's reduced chi-square), widened to the search's resolution (half
-    /// the log-spacing to the evaluated neighbours of the best point).
+    /// Interval of the magnitude (about 95 %): the profile loss (min over μ) below
+    /// `min + Δ·max(1, χ²/dof)` (Δ = `interval_delta_chi2`, scaled by the fit's reduced
+    /// chi-square), widened to the search's resolution (half the log-spacing to the evaluated
+    /// neighbours of the best point), and, for the accepted candidate, by the realisation error
+    /// measured by refitting on other packing seeds ([`realisation_interval`]).
     pub interval: [f64; 2],
     /// μ fitted jointly.
     pub mu: f64,
@@ -344,6 +361,13 @@ pub struct CandidateResult {
     /// (Best candidate only) other candidates whose losses are within the noise of this one's.
     #[serde(default)]
     pub indistinguishable_from: Vec<Indistinguishable>,
+    /// The profile-loss interval alone (noise and misfit, before the realisation error).
+    #[serde(default)]
+    pub interval_profile: [f64; 2],
+    /// (Accepted candidate only) the magnitudes refitted on other packing seeds, from which the
+    /// realisation error in `interval` comes.
+    #[serde(default)]
+    pub interval_seed_estimates: Vec<f64>,
 }
 
 /// A candidate the data cannot tell apart from the best one.
@@ -366,7 +390,8 @@ pub struct FittedParameter {
     pub name: String,
     /// Value.
     pub value: f64,
-    /// Interval (loss < min + 1).
+    /// Interval (μ of the base fit: loss < min + 1 over the golden-section points; the
+    /// candidate's magnitude: see [`CandidateResult::interval`]; NaN, written as null, where none).
     pub interval: [f64; 2],
     /// Unit.
     pub unit: String,
@@ -389,14 +414,7 @@ pub struct Errors {
     pub n_heldout: usize,
 }
 
-/// The rate check (rerun at half the shear speed).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RateCheck {
-    /// Largest change of a feature, in units of its simulation sd.
-    pub max_change_sd: f64,
-    /// Whether the rate is implicated (a change > 2 sd).
-    pub sensitive: bool,
-}
+pub use crate::rate::RateCheck;
 
 /// Physics on the list that the engine does not model yet.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -542,7 +560,7 @@ pub fn run_curve(spec: &DirectShearSpec, ctl: &Control) -> Result<SimCurve, Diag
 }
 
 /// Loss, z per case and curves of one evaluation.
-type LossOut = (f64, Vec<[f64; 7]>, Vec<SimCurve>);
+type LossOut = (f64, Vec<[f64; NF]>, Vec<SimCurve>);
 
 struct Engine<'a> {
     cfg: &'a DiagnoseConfig,
@@ -601,7 +619,7 @@ impl Engine<'_> {
                 let mut f = Features::default();
                 for c in ch {
                     let g = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
-                    for j in 0..7 {
+                    for j in 0..NF {
                         f.values[j] += g.values[j] / k as f64;
                     }
                 }
@@ -611,19 +629,19 @@ impl Engine<'_> {
     }
 }
 
-fn z_vec(sim: &Features, rec: &Features, sd: &[f64; 7]) -> [f64; 7] {
-    let mut z = [f64::NAN; 7];
-    for j in 0..7 {
+fn z_vec(sim: &Features, rec: &Features, sd: &[f64; NF]) -> [f64; NF] {
+    let mut z = [f64::NAN; NF];
+    for j in 0..NF {
         z[j] = (sim.values[j] - rec.values[j]) / sd[j];
     }
     z
 }
 
-fn loss_of(z: &[f64; 7]) -> f64 {
+fn loss_of(z: &[f64; NF]) -> f64 {
     z.iter().filter(|v| v.is_finite()).map(|v| v * v).sum()
 }
 
-fn count_of(z: &[f64; 7]) -> usize {
+fn count_of(z: &[f64; NF]) -> usize {
     z.iter().filter(|v| v.is_finite()).count()
 }
 
@@ -758,12 +776,13 @@ fn interp(nodes: &[(f64, f64)], x: f64) -> f64 {
 }
 
 /// Best point of a profile `(x > 0, loss)` and its interval: where the loss, interpolated linearly
-/// in ln x between evaluated points, is below `min + max(1, min/dof)` (Δχ² = 1 scaled by the
+/// in ln x between evaluated points, is below `min + Δ·max(1, min/dof)` (Δ = `delta_chi2`: 1 for
+/// 1 sd, 4 for 2 sd; scaled by the
 /// reduced chi-square, so that a fit whose residuals exceed their sd gets a proportionally wider
 /// interval), widened to at least the search's resolution: the log-midpoints to the evaluated
 /// neighbours of the best point (a grid cannot locate a minimum better than that). At the edge
 /// of the evaluated range the interval extends to the edge point.
-pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64) -> (f64, f64, [f64; 2]) {
+pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64, delta_chi2: f64) -> (f64, f64, [f64; 2]) {
     pts.retain(|p| p.0 > 0.0 && p.1.is_finite());
     if pts.is_empty() {
         return (f64::NAN, f64::NAN, [f64::NAN, f64::NAN]);
@@ -771,7 +790,7 @@ pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64) -> (f64, f64, [f64; 
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     pts.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12 * a.0.abs().max(1.0));
     let (ib, &(xb, fb)) = pts.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).expect("points");
-    let thr = fb + (fb / dof.max(1.0)).max(1.0);
+    let thr = fb + delta_chi2 * (fb / dof.max(1.0)).max(1.0);
     let lx: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
     let mut lo = lx[ib];
     let mut i = ib;
@@ -801,6 +820,43 @@ pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64) -> (f64, f64, [f64; 
     (xb, fb, [lo.min(res_lo).exp(), hi.max(res_hi).exp()])
 }
 
+/// Two-sided 97.5 % quantile of Student's t with `nu` degrees of freedom (2 for ν > 30).
+fn t975(nu: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    if nu == 0 {
+        f64::INFINITY
+    } else {
+        T.get(nu - 1).copied().unwrap_or(2.0)
+    }
+}
+
+/// The magnitude interval with the realisation error of the fit: `profile` is the profile-loss
+/// interval of the best magnitude `best` (noise, scaled for misfit; see [`profile_interval`]) and
+/// `estimates` the magnitudes fitted on other packing seeds (the realisation of the diagnosis's
+/// packing moves the fit). In ln(magnitude), with `s` the sample sd of `estimates ∪ {best}`, the
+/// realisation half-width is `t₉₇.₅(ν)·√2·s` (ν = the number of estimates; √2 because the
+/// recording is one realisation too, as uncertain as the diagnosis's), added in quadrature to
+/// each side of the profile interval. With no estimates, or all equal, the profile interval is
+/// returned unchanged, so the result is never narrower than it (and so never narrower than the
+/// search's resolution).
+pub fn realisation_interval(best: f64, profile: [f64; 2], estimates: &[f64]) -> [f64; 2] {
+    let mut l: Vec<f64> = estimates.iter().filter(|x| **x > 0.0 && x.is_finite()).map(|x| x.ln()).collect();
+    if l.is_empty() || best.is_nan() || best <= 0.0 {
+        return profile;
+    }
+    l.push(best.ln());
+    let m = l.iter().sum::<f64>() / l.len() as f64;
+    let s = (l.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (l.len() - 1) as f64).sqrt();
+    let w = t975(l.len() - 1) * std::f64::consts::SQRT_2 * s;
+    let (lb, lo, hi) = (best.ln(), profile[0].ln(), profile[1].ln());
+    let dlo = ((lb - lo).max(0.0).powi(2) + w * w).sqrt();
+    let dhi = ((hi - lb).max(0.0).powi(2) + w * w).sqrt();
+    [(lb - dlo).exp(), (lb + dhi).exp()]
+}
+
 /// Runs the diagnosis of direct shear recordings (one per normal stress, at least 2).
 pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Result<Diagnosis, DiagnoseError> {
     let t0 = Instant::now();
@@ -820,7 +876,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let eng = Engine { cfg, cases, width, split, shear_mm, ctl, count: AtomicUsize::new(0) };
     let cases = &eng.cases;
     // Recording features on the common displacement range.
-    let rec: Vec<(Features, [f64; 7], SimCurve)> = cases
+    let rec: Vec<(Features, [f64; NF], SimCurve)> = cases
         .iter()
         .map(|c| {
             let r = &c.recording;
@@ -830,8 +886,8 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             (features(&curve.u_mm, &curve.tau_kpa, v), feature_sd(&curve.u_mm, &curve.tau_kpa, v), curve)
         })
         .collect();
-    let mut scale = [0.0; 7];
-    for j in 0..7 {
+    let mut scale = [0.0; NF];
+    for j in 0..NF {
         let vals: Vec<f64> = rec.iter().map(|r| r.0.values[j].abs()).filter(|v| v.is_finite()).collect();
         scale[j] = if vals.is_empty() { 0.0 } else { vals.iter().sum::<f64>() / vals.len() as f64 };
     }
@@ -844,16 +900,20 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let jobs: Vec<(usize, Params, u64)> =
         (0..n).flat_map(|c| (0..ns).map(move |s| (c, p0, cfg.seed + 100 + s))).collect();
     let scatter = eng.batch(&jobs)?;
-    let mut sd = vec![[0.0; 7]; n];
+    let mut sd = vec![[0.0; NF]; n];
+    let mut real_mean = vec![[f64::NAN; NF]; n];
+    let mut real_var = vec![[f64::NAN; NF]; n];
     for c in 0..n {
         let fs: Vec<Features> = scatter[c * ns as usize..(c + 1) * ns as usize]
             .iter()
             .map(|s| features(&s.u_mm, &s.tau_kpa, &s.v_mm))
             .collect();
-        for j in 0..7 {
+        for j in 0..NF {
             let vals: Vec<f64> = fs.iter().map(|f| f.values[j]).collect();
             let m = vals.iter().sum::<f64>() / vals.len() as f64;
             let var_sim = vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64;
+            real_mean[c][j] = m;
+            real_var[c][j] = var_sim;
             let var_sim = var_sim / cfg.seeds_per_eval.max(1) as f64;
             let tol = cfg.model_tolerance * scale[j];
             let q = if FEATURE_UNITS[j] == "mm" { 0.01 } else { 0.3 };
@@ -863,7 +923,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let loss_cases = |idx: &[usize], p: Params| -> Result<LossOut, DiagnoseError> {
         let pts: Vec<(usize, Params)> = idx.iter().map(|&c| (c, p)).collect();
         let out = eng.eval(&pts)?;
-        let zs: Vec<[f64; 7]> = idx.iter().zip(&out).map(|(&c, (f, _))| z_vec(f, &rec[c].0, &sd[c])).collect();
+        let zs: Vec<[f64; NF]> = idx.iter().zip(&out).map(|(&c, (f, _))| z_vec(f, &rec[c].0, &sd[c])).collect();
         Ok((zs.iter().map(loss_of).sum(), zs, out.into_iter().map(|o| o.1).collect()))
     };
     // 2. Base calibration of μ on the fitted curves.
@@ -881,7 +941,9 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let lb_ho = loss_of(&zb_all[holdout]);
     // 3. Candidates: grid of magnitude × μ factor, then refine the magnitude.
     ctl.report(2.0 / total_steps, "candidates");
-    let mut results: Vec<(CandidateResult, Params, Candidate, Vec<[f64; 7]>)> = Vec::new();
+    // (result, parameters, candidate, z of every curve, μ profile nodes (ln magnitude, μ))
+    type Fit = (CandidateResult, Params, Candidate, Vec<[f64; NF]>, Vec<(f64, f64)>);
+    let mut results: Vec<Fit> = Vec::new();
     for &cand in &cfg.candidates {
         let grid = cand.default_grid();
         let pts: Vec<Params> = grid
@@ -966,7 +1028,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             }
         }
         let dof = nfit.saturating_sub(2).max(1) as f64;
-        let (mbest, _, interval) = profile_interval(prof, dof);
+        let (mbest, _, interval) = profile_interval(prof, dof, cfg.interval_delta_chi2);
         let pc = Params { mu: mu_of(mbest), ..pb }.with(cand, mbest);
         let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
         let (lho, zho, _) = loss_cases(&[holdout], pc)?;
@@ -999,18 +1061,21 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 bic,
                 accepted: false,
                 indistinguishable_from: Vec::new(),
+                interval_profile: interval,
+                interval_seed_estimates: Vec::new(),
             },
             pc,
             cand,
-            zfit_c.into_iter().chain(zho).collect::<Vec<[f64; 7]>>(),
+            zfit_c.into_iter().chain(zho).collect::<Vec<[f64; NF]>>(),
+            mu_at.clone(),
         ));
     }
     results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
     // Candidates the data cannot tell apart from the best: the difference of their total losses
     // (fitted + held out) is within 2 SE of the noise, SE = 2·sqrt(Σ (z_best − z_other)²).
-    if let Some(((best, _, cb, zb), rest)) = results.split_first_mut() {
+    if let Some(((best, _, cb, zb, _), rest)) = results.split_first_mut() {
         let lb: f64 = zb.iter().map(loss_of).sum();
-        for (r, _, c, z) in rest.iter() {
+        for (r, _, c, z, _) in rest.iter() {
             let lo: f64 = z.iter().map(loss_of).sum();
             let se = 2.0
                 * zb.iter()
@@ -1029,13 +1094,58 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             }
         }
     }
-    let mut results: Vec<(CandidateResult, Params)> = results.into_iter().map(|(r, p, _, _)| (r, p)).collect();
+    type Ranked = (CandidateResult, Params, Candidate, Vec<(f64, f64)>);
+    let mut results: Vec<Ranked> = results.into_iter().map(|(r, p, c, _, m)| (r, p, c, m)).collect();
     let mut missing = "none".to_string();
     let mut pfinal = pb;
     let mut fitted = vec![FittedParameter { name: "mu".into(), value: mu_b, interval: mu_int, unit: "-".into() }];
-    if let Some((r, p)) = results.first_mut() {
+    if let Some((r, p, cand, mu_at)) = results.first_mut() {
         let pass = r.heldout_improvement > 2.0 * r.heldout_se && r.heldout_improvement > 0.0 && r.bic[1] < r.bic[0];
         if pass {
+            // Realisation error of the fit: refit the magnitude on `interval_seeds` other packing
+            // seeds (μ from this fit's profile at each magnitude) over the best magnitude, its grid
+            // neighbours and the log-midpoints between them; the spread of those fits widens the
+            // interval (see `realisation_interval`).
+            if cfg.interval_seeds > 0 {
+                ctl.report(2.9 / total_steps, "interval: refit on other packing seeds");
+                let grid = cand.default_grid();
+                let mb = r.value;
+                let below = grid.iter().cloned().filter(|&g| g < mb * (1.0 - 1e-9)).fold(f64::NAN, f64::max);
+                let above = grid.iter().cloned().filter(|&g| g > mb * (1.0 + 1e-9)).fold(f64::NAN, f64::min);
+                let mut mags = vec![mb];
+                for g in [below, above] {
+                    if g.is_finite() {
+                        mags.push(g);
+                        mags.push((g * mb).sqrt());
+                    }
+                }
+                mags.sort_by(|a, b| a.total_cmp(b));
+                let pts: Vec<Params> =
+                    mags.iter().map(|&m| Params { mu: interp(mu_at, m.ln()), ..pb }.with(*cand, m)).collect();
+                let mut estimates = Vec::new();
+                for k in 1..=cfg.interval_seeds as u64 {
+                    let seed = cfg.seed + 1000 * k;
+                    let jobs: Vec<(usize, Params, u64)> =
+                        pts.iter().flat_map(|&q| fit_idx.iter().map(move |&c| (c, q, seed))).collect();
+                    let out = eng.batch(&jobs)?;
+                    let nf = fit_idx.len();
+                    let prof: Vec<(f64, f64)> = (0..pts.len())
+                        .map(|i| {
+                            let l: f64 = (0..nf)
+                                .map(|j| {
+                                    let c = &out[i * nf + j];
+                                    let f = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
+                                    loss_of(&z_vec(&f, &rec[fit_idx[j]].0, &sd[fit_idx[j]]))
+                                })
+                                .sum();
+                            (mags[i].ln(), l)
+                        })
+                        .collect();
+                    estimates.push(parabola_min(&prof).0.exp());
+                }
+                r.interval = realisation_interval(mb, r.interval_profile, &estimates);
+                r.interval_seed_estimates = estimates;
+            }
             r.accepted = true;
             missing = r.name.clone();
             pfinal = *p;
@@ -1057,34 +1167,30 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         let jobs: Vec<(usize, Params, u64)> =
             (0..n).map(|c| (c, Params { speed_factor: 0.5, ..pb }, cfg.seed)).collect();
         let slow = eng.batch(&jobs)?;
-        let mut worst: f64 = 0.0;
-        for c in 0..n {
-            let f1 = features(&base_curves[c].u_mm, &base_curves[c].tau_kpa, &base_curves[c].v_mm);
-            let f2 = features(&slow[c].u_mm, &slow[c].tau_kpa, &slow[c].v_mm);
-            for j in 0..7 {
-                let s = sd[c][j] * std::f64::consts::SQRT_2;
-                let ch = ((f2.values[j] - f1.values[j]) / s).abs();
-                if ch.is_finite() {
-                    worst = worst.max(ch);
-                }
-            }
-        }
-        rate = Some(RateCheck { max_change_sd: worst, sensitive: worst > 2.0 });
+        let fv = |s: &SimCurve| features(&s.u_mm, &s.tau_kpa, &s.v_mm);
+        let f_base: Vec<[f64; NF]> = base_curves.iter().map(|c| fv(c).values).collect();
+        let f_slow: Vec<[f64; NF]> = slow.iter().map(|c| fv(c).values).collect();
+        let floor: [f64; NF] =
+            std::array::from_fn(|j| if FEATURE_UNITS[j] == "mm" { 0.01 } else { 0.3 } / 12f64.sqrt());
+        let (sd_real, nu) = crate::rate::pooled_realisation_sd(&real_mean, &real_var, ns as usize, &floor);
+        let zb_ho = z_vec(&fv(&base_curves[holdout]), &rec[holdout].0, &sd[holdout]);
+        let zs_ho = z_vec(&fv(&slow[holdout]), &rec[holdout].0, &sd[holdout]);
+        rate = Some(crate::rate::rate_verdict(&f_base, &f_slow, &sd_real, nu, &zb_ho, &zs_ho));
     }
-    let worst_base_fit =
-        fit_idx.iter().flat_map(|&c| zb_all[c].iter()).filter(|v| v.is_finite()).fold(0.0f64, |a, v| a.max(v.abs()));
-    if missing == "none" && worst_base_fit > 3.0 && rate.map(|r| r.sensitive).unwrap_or(false) {
+    // `rate` only where no candidate is accepted and the slower run both changes the simulation
+    // beyond its realisation scatter and moves it toward the recording (see `crate::rate`)
+    if missing == "none" && rate.map(|r| r.sensitive).unwrap_or(false) {
         missing = "rate".into();
     }
     // 5. Final residuals.
     let (_, zf_all, final_curves) =
         if pfinal == pb { (0.0, zb_all.clone(), base_curves.clone()) } else { loss_cases(&all, pfinal)? };
-    let residuals = |zs: &[[f64; 7]], curves: &[SimCurve]| -> Vec<RegionResidual> {
+    let residuals = |zs: &[[f64; NF]], curves: &[SimCurve]| -> Vec<RegionResidual> {
         let mut out = Vec::new();
         for c in 0..n {
             let f = features(&curves[c].u_mm, &curves[c].tau_kpa, &curves[c].v_mm);
             let _ = f;
-            for j in 0..7 {
+            for j in 0..NF {
                 let r = rec[c].0.values[j];
                 let z = zs[c][j];
                 let diff = z * sd[c][j];
@@ -1107,7 +1213,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let residuals_before = residuals(&zb_all, &base_curves);
     let residuals_after = residuals(&zf_all, &final_curves);
     let mut mismatch = Vec::new();
-    for j in 0..7 {
+    for j in 0..NF {
         let rows: Vec<(f64, f64, f64)> = (0..n)
             .map(|c| (cases[c].recording.normal_stress_kpa, zb_all[c][j] * sd[c][j], zb_all[c][j]))
             .filter(|r| r.2.is_finite())

@@ -11,24 +11,46 @@
 //! | `residual` | mean τ over the last third [2L/3, L] | kPa |
 //! | `max_dilation` | largest 5-sample running mean of the platen rise | mm |
 //! | `end_dilation` | mean platen rise over the last 5 % of L | mm |
+//! | `early_slope` | least-squares slope of τ − τ(0) over u ∈ [0, se], se = min(0.05 mm, s0/2), at least 3 samples | kPa/mm |
 //!
+//! A window [0, x] takes the samples with u ≤ x + half the median sample spacing, so that a
+//! simulated curve (u = 0.05001 mm) and a recording quantised to 0.01 mm (u = 0.05) use the same
+//! samples.
+//!
+//! `early_slope` is the stiffness of the first few recorded samples, which the contact law sets
+//! (the contacts' stiffness, before sliding mobilises the peak): a Hertz-type law, whose
+//! stiffness grows as F^(1/3), changes it at every normal stress (measured in the full proof's rig,
+//! probe `hertz_visibility_probe`: F_ref = 52 N gives 403 instead of 488 kPa/mm at 27 kPa and
+//! 788 instead of 717 at 218 kPa, with 1 % noise and the quantisation; the 0.2 mm
+//! `initial_slope` stays at 157 at 27 kPa because the peak is reached by 0.07 mm there).
 //! The noise of a recording is the robust (MAD) scatter of each signal about its 5-sample running
 //! mean; each feature's standard deviation follows from it by the number of samples it averages.
 
 use serde::{Deserialize, Serialize};
 
 /// Names of the features, in the order of [`Features::values`].
-pub const FEATURE_NAMES: [&str; 7] =
-    ["initial_slope", "peak", "peak_displacement", "softening", "residual", "max_dilation", "end_dilation"];
+pub const FEATURE_NAMES: [&str; NF] = [
+    "initial_slope",
+    "peak",
+    "peak_displacement",
+    "softening",
+    "residual",
+    "max_dilation",
+    "end_dilation",
+    "early_slope",
+];
+
+/// Number of features.
+pub const NF: usize = 8;
 
 /// Units of the features, in the same order.
-pub const FEATURE_UNITS: [&str; 7] = ["kPa/mm", "kPa", "mm", "kPa", "kPa", "mm", "mm"];
+pub const FEATURE_UNITS: [&str; NF] = ["kPa/mm", "kPa", "mm", "kPa", "kPa", "mm", "mm", "kPa/mm"];
 
 /// The region features of one curve (see the module docs); NaN where not defined (no dilation column).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct Features {
     /// Values in the order of [`FEATURE_NAMES`].
-    pub values: [f64; 7],
+    pub values: [f64; NF],
 }
 
 /// Running mean over a centred window of `w` samples (shrunk at the ends).
@@ -70,21 +92,45 @@ fn s0(l: f64) -> f64 {
     (0.2f64).min(l / 10.0)
 }
 
+/// Half the median sample spacing (the tolerance of a window's end), 1e-9 for fewer than 2 samples.
+fn half_spacing(u: &[f64]) -> f64 {
+    let mut d: Vec<f64> = u.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    if d.is_empty() {
+        return 1e-9;
+    }
+    d.sort_by(|a, b| a.total_cmp(b));
+    (0.5 * d[d.len() / 2]).max(1e-9)
+}
+
+/// End of the early-slope window: min(0.05 mm, s0/2), widened to hold at least 3 samples past u = 0.
+fn se(u: &[f64], l: f64) -> f64 {
+    let x = 0.05f64.min(0.5 * s0(l));
+    let third = u.get(3).copied().unwrap_or(x);
+    x.max(third)
+}
+
+/// Least-squares slope of τ − τ(0) through the origin over u ∈ [0, x]; the number of samples used.
+fn slope_over(u: &[f64], tau: &[f64], x: f64, tol: f64) -> (f64, usize) {
+    let tau0 = tau.first().copied().unwrap_or(0.0);
+    let (mut sxy, mut sxx, mut k) = (0.0, 0.0, 0);
+    for i in 0..u.len().min(tau.len()) {
+        if u[i] <= x + tol {
+            sxy += u[i] * (tau[i] - tau0);
+            sxx += u[i] * u[i];
+            k += 1;
+        }
+    }
+    (if sxx > 0.0 { sxy / sxx } else { f64::NAN }, k)
+}
+
 /// Features of one curve: u (mm), τ (kPa), v (mm, may be empty).
 pub fn features(u: &[f64], tau: &[f64], v: &[f64]) -> Features {
     let n = u.len().min(tau.len());
     let (u, tau) = (&u[..n], &tau[..n]);
     let l = u.last().copied().unwrap_or(0.0);
-    let s0 = s0(l);
-    let tau0 = tau.first().copied().unwrap_or(0.0);
-    let (mut sxy, mut sxx) = (0.0, 0.0);
-    for i in 0..n {
-        if u[i] <= s0 + 1e-9 {
-            sxy += u[i] * (tau[i] - tau0);
-            sxx += u[i] * u[i];
-        }
-    }
-    let slope = if sxx > 0.0 { sxy / sxx } else { f64::NAN };
+    let tol = half_spacing(u);
+    let (slope, _) = slope_over(u, tau, s0(l), tol);
+    let (early, _) = slope_over(u, tau, se(u, l), tol);
     let sm = running_mean(tau, 5);
     let (mut ip, mut peak) = (0, f64::NEG_INFINITY);
     for (i, &t) in sm.iter().enumerate() {
@@ -102,20 +148,25 @@ pub fn features(u: &[f64], tau: &[f64], v: &[f64]) -> Features {
     } else {
         (f64::NAN, f64::NAN)
     };
-    Features { values: [slope, peak, u.get(ip).copied().unwrap_or(f64::NAN), peak - soft_mean, resid, maxd, endd] }
+    Features {
+        values: [slope, peak, u.get(ip).copied().unwrap_or(f64::NAN), peak - soft_mean, resid, maxd, endd, early],
+    }
 }
 
 /// Standard deviations of the features of a noisy recording, from its own scatter.
-pub fn feature_sd(u: &[f64], tau: &[f64], v: &[f64]) -> [f64; 7] {
+pub fn feature_sd(u: &[f64], tau: &[f64], v: &[f64]) -> [f64; NF] {
     let n = u.len().min(tau.len());
     let (u, tau) = (&u[..n], &tau[..n]);
     let l = u.last().copied().unwrap_or(0.0);
     let st = noise_sd(tau);
     let sv = if v.len() >= n { noise_sd(&v[..n]) } else { f64::NAN };
     let s0 = s0(l);
+    let tol = half_spacing(u);
     let count = |lo: f64, hi: f64| u.iter().filter(|&&x| x >= lo - 1e-9 && x <= hi + 1e-9).count().max(1) as f64;
-    let n0 = count(0.0, s0);
+    let n0 = count(0.0, s0 + tol);
     let slope_sd = st * (12.0 / n0).sqrt() / s0.max(1e-9);
+    let s_e = se(u, l);
+    let early_sd = st * (12.0 / count(0.0, s_e + tol)).sqrt() / s_e.max(1e-9);
     let peak_sd = st / 5f64.sqrt();
     // Peak location: half the width of the plateau within 2 sd of the peak.
     let sm = running_mean(tau, 5);
@@ -135,5 +186,5 @@ pub fn feature_sd(u: &[f64], tau: &[f64], v: &[f64]) -> [f64; 7] {
     let res_sd = st / count(2.0 * l / 3.0, l).sqrt();
     let maxd_sd = sv / 5f64.sqrt();
     let endd_sd = sv / count(0.95 * l, l).sqrt();
-    [slope_sd, peak_sd, pu_sd, soft_sd, res_sd, maxd_sd, endd_sd]
+    [slope_sd, peak_sd, pu_sd, soft_sd, res_sd, maxd_sd, endd_sd, early_sd]
 }

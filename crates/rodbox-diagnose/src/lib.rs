@@ -46,12 +46,13 @@
 pub mod diagnose;
 pub mod features;
 pub mod prove;
+pub mod rate;
 pub mod recording;
 mod report;
 pub mod wall_recording;
 
 pub use diagnose::{diagnose, Candidate, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis, Params};
-pub use features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS};
+pub use features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
 pub use prove::{prove, Hidden, ProveConfig, ProveReport};
 pub use recording::{normal_stress_from_name, parse_recording, Recording, RecordingError};
 pub use wall_recording::{parse_wall_recording, wall_features, WallFeatures, WallNorm, WallRecording};

@@ -112,9 +112,21 @@ impl Diagnosis {
         if let Some(r) = &self.rate {
             let _ = writeln!(
                 s,
-                "\nRate check (half shear speed): largest feature change {:.1} sd, {}.",
+                "\nRate check (half shear speed): change statistic T = {:.1} over {} features (99 % null quantile \
+                 {:.1}; largest single change {:.1} sd), held-out gain {:.1} ± {:.1}: {}.",
+                r.chi2,
+                r.terms,
+                r.chi2_q99,
                 r.max_change_sd,
-                if r.sensitive { "the rate is implicated" } else { "not rate sensitive" }
+                r.heldout_improvement,
+                r.heldout_se,
+                match (r.changed, r.toward_recording) {
+                    (true, true) =>
+                        "the rate is indicated (changes beyond the realisation scatter, toward the recording)",
+                    (true, false) =>
+                        "rate not indicated (the slower run changes the simulation but not toward the recording)",
+                    (false, _) => "rate not indicated (the change is within the realisation scatter)",
+                }
             );
         }
         let _ = writeln!(

@@ -73,6 +73,19 @@ fn features_of_an_analytic_curve() {
     assert!((f[3] - (f[1] - 40.0)).abs() < 1e-6, "softening {}", f[3]);
     assert!((f[4] - 40.0).abs() < 1e-9, "residual {}", f[4]);
     assert!((f[5] - 0.6).abs() < 1e-9 && (f[6] - 0.6).abs() < 1e-9);
+    assert!((f[7] - 100.0).abs() < 1e-6, "early slope {}", f[7]);
+    // the early slope sees a stiffness change in the first 0.05 mm that the 0.2 mm slope averages
+    // away, and a simulated spacing (0.0100031 mm) and a quantised one (0.01) use the same samples
+    // (knee at 0.045 mm: the sample at 0.05 mm lowers the slope from 400 to 384.1; dropping it
+    // for u = 0.0500155 would give 400)
+    let knee = |x: f64| if x <= 0.045 { 400.0 * x } else { 18.0 + 50.0 * (x - 0.045) };
+    for du in [0.01, 0.010_003_1] {
+        let u: Vec<f64> = (0..=300).map(|i| i as f64 * du).collect();
+        let t: Vec<f64> = u.iter().map(|&x| knee(x)).collect();
+        let g = features(&u, &t, &[]).values;
+        assert!((g[7] - 384.1).abs() < 1.0, "early slope {} at spacing {du}", g[7]);
+        assert!(g[0] < 200.0, "initial slope {}", g[0]);
+    }
     // Noise is estimated from the scatter.
     let mut rng = 1u64;
     let noisy: Vec<f64> = tau
@@ -108,7 +121,14 @@ fn reduced_prove() {
     }
     println!("reduced prove: {:.1} s", t0.elapsed().as_secs_f64());
     assert_eq!(rep.cases[0].named, "cohesion", "cohesion case: {:?}", rep.cases[0]);
+    assert_eq!(rep.cases[1].named, "rolling_resistance", "rolling case: {:?}", rep.cases[1]);
     assert_eq!(rep.cases[2].named, "none", "null case: {:?}", rep.cases[2]);
+    for c in &rep.cases[..2] {
+        assert_eq!(c.within_interval, Some(true), "truth outside the reported interval: {c:?}");
+    }
+    // the JSON report has no NaN (serde writes null) and round-trips
+    let js = serde_json::to_string(&rep).unwrap();
+    assert!(!js.contains("NaN"));
 }
 
 #[test]
@@ -190,18 +210,50 @@ fn profile_interval_scales_with_reduced_chi_square_and_resolution() {
             (x, 10.0 + 100.0 * (x.ln() - 2f64.ln()).powi(2))
         })
         .collect();
-    let (xb, _, iv) = profile_interval(fine.clone(), 20.0);
+    let (xb, _, iv) = profile_interval(fine.clone(), 20.0, 1.0);
     assert!((xb - 2.0).abs() < 0.006);
     assert!((iv[0].ln() - (2f64.ln() - 0.1)).abs() < 0.01 && (iv[1].ln() - (2f64.ln() + 0.1)).abs() < 0.01, "{iv:?}");
     // the same profile with 10x the loss at its minimum on 10 dof: Δ = 10, ln-width 0.316
     let poor: Vec<(f64, f64)> = fine.iter().map(|(x, l)| (*x, l + 90.0)).collect();
-    let (_, _, iv) = profile_interval(poor, 10.0);
+    let (_, _, iv) = profile_interval(poor, 10.0, 1.0);
     assert!((iv[1].ln() - iv[0].ln() - 2.0 * 0.1f64.sqrt() * 1.0).abs() < 0.02 * 2.0, "{iv:?}");
     // a coarse grid: the interval reaches the log-midpoints to the neighbours at least
     let coarse = vec![(1.0, 500.0), (2.5, 3.0), (5.0, 400.0)];
-    let (xb, _, iv) = profile_interval(coarse, 5.0);
+    let (xb, _, iv) = profile_interval(coarse, 5.0, 1.0);
     assert_eq!(xb, 2.5);
     assert!((iv[0] - (2.5f64).sqrt()).abs() < 1e-9 && (iv[1] - 12.5f64.sqrt()).abs() < 1e-9, "{iv:?}");
+    // Δχ² = 4 (2 sd, the default): twice the ln-width of Δχ² = 1
+    let (_, _, iv) = profile_interval(fine, 20.0, 4.0);
+    assert!((iv[0].ln() - (2f64.ln() - 0.2)).abs() < 0.01 && (iv[1].ln() - (2f64.ln() + 0.2)).abs() < 0.01, "{iv:?}");
+}
+
+/// The realisation part of the interval: refits on other packing seeds that agree leave the
+/// profile interval as it is; refits that scatter widen it by t·√2·sd in ln(magnitude), on both
+/// sides, so that a truth displaced by that scatter is covered.
+#[test]
+fn realisation_interval_carries_the_seed_scatter() {
+    use rodbox_diagnose::diagnose::realisation_interval;
+    let prof = [2.3, 2.7];
+    // no refits, or refits that agree with the best: unchanged
+    assert_eq!(realisation_interval(2.5, prof, &[]), prof);
+    let same = realisation_interval(2.5, prof, &[2.5, 2.5]);
+    assert!((same[0] - 2.3).abs() < 1e-12 && (same[1] - 2.7).abs() < 1e-12, "{same:?}");
+    // refits at 2.5·e^{±0.1}: sample sd of {ln 2.5 − 0.1, ln 2.5, ln 2.5 + 0.1} is 0.1, t(2) = 4.303
+    let est = [2.5 * (-0.1f64).exp(), 2.5 * 0.1f64.exp()];
+    let iv = realisation_interval(2.5, prof, &est);
+    let w = 4.303 * 2f64.sqrt() * 0.1;
+    let dlo = ((2.5f64 / 2.3).ln().powi(2) + w * w).sqrt();
+    let dhi = ((2.7f64 / 2.5).ln().powi(2) + w * w).sqrt();
+    assert!((iv[0] - 2.5 * (-dlo).exp()).abs() < 1e-3 && (iv[1] - 2.5 * dhi.exp()).abs() < 1e-3, "{iv:?}");
+    // the proof's cohesion miss (2.50 for 3.00, profile [2.15, 2.60]) is covered once the seeds
+    // scatter by 5 % ... and not when they agree to 0.5 %
+    assert!(realisation_interval(2.5, [2.15, 2.6], &[2.5 * 1.05, 2.5 / 1.05])[1] > 3.0);
+    assert!(realisation_interval(2.5, [2.15, 2.6], &[2.5 * 1.005, 2.5 / 1.005])[1] < 3.0);
+    // never narrower than the profile interval, and it contains the best
+    for e in [[1.0, 9.0], [2.4, 2.6], [2.5, 2.51]] {
+        let iv = realisation_interval(2.5, prof, &e);
+        assert!(iv[0] <= 2.3 + 1e-12 && iv[1] >= 2.7 - 1e-12 && iv[0] < 2.5 && iv[1] > 2.5, "{e:?} {iv:?}");
+    }
 }
 
 /// μ is profiled at each magnitude by the vertex of a parabola through the losses at the factors.
@@ -274,4 +326,69 @@ fn first_cases_probe() {
     cfg.cases.truncate(n);
     let rep = prove(&cfg, &Control::default()).unwrap();
     println!("{}", rep.to_markdown());
+}
+
+/// Probe (not a check): what a Hertz law changes in the full proof's rig. For the linear law and
+/// Hertz F_ref = 10, 52, 100 N at the proof's three normal stresses, 3 packing seeds each: the
+/// region features of the clean curve and of the curve with the proof's noise (1 %, 0.01 mm,
+/// 0.3 kPa), the slope over the first 0.02 / 0.05 mm, and the ratio of the initial slopes at the
+/// highest and the lowest stress.
+/// `cargo test -p rodbox-diagnose --test diagnose -- --ignored --nocapture hertz_visibility_probe`
+#[test]
+#[ignore = "probe, a minute"]
+fn hertz_visibility_probe() {
+    use rand::SeedableRng;
+    let cfg = ProveConfig::default();
+    let s = cfg.diagnose.scenario.clone();
+    let (disks, w, split) = s.geometry().unwrap();
+    let rig = Rig { width: w, split, shear_mm: cfg.shear_mm };
+    let slope = |u: &[f64], t: &[f64], s0: f64| {
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for i in 0..u.len() {
+            if u[i] <= s0 + 1e-9 {
+                sxy += u[i] * (t[i] - t[0]);
+                sxx += u[i] * u[i];
+            }
+        }
+        sxy / sxx
+    };
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    for f_ref in [0.0, 10.0, 52.0, 100.0] {
+        let mut ratio = Vec::new();
+        let mut ratio_noisy = Vec::new();
+        for seed in [1u64, 2, 3] {
+            let mut s_lo = (0.0, 0.0);
+            for (k, &sigma) in cfg.normal_stresses_kpa.iter().enumerate() {
+                let p = Params::base(0.3819, 0.0).with(Candidate::HertzContact, f_ref);
+                let p = if f_ref == 0.0 { Params::base(0.3819, 0.0) } else { p };
+                let spec = perturbed_spec(&s, &disks, rig, sigma, &p, seed, 1e-4, None);
+                let c = run_curve(&spec, &Control::default()).unwrap();
+                let f = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
+                let nt = rodbox_diagnose::prove::add_noise(&c.tau_kpa, 0.3, &mut rng);
+                let mut nu = rodbox_diagnose::prove::add_noise(&c.u_mm, 0.01, &mut rng);
+                let mut nv = rodbox_diagnose::prove::add_noise(&c.v_mm, 0.01, &mut rng);
+                nu[0] = 0.0;
+                nv[0] = 0.0;
+                let fnz = features(&nu, &nt, &nv);
+                let (s2, s5) = (slope(&c.u_mm, &c.tau_kpa, 0.02), slope(&c.u_mm, &c.tau_kpa, 0.05));
+                let (n2, n5) = (slope(&nu, &nt, 0.02), slope(&nu, &nt, 0.05));
+                let v: Vec<String> = f.values.iter().map(|x| format!("{x:8.3}")).collect();
+                let vn: Vec<String> = fnz.values.iter().map(|x| format!("{x:8.3}")).collect();
+                println!(
+                    "F_ref {f_ref:5.1} seed {seed} sigma {sigma:6.2}: clean {} | slope0.02 {s2:8.1} 0.05 {s5:8.1} | noisy {} | slope0.02 {n2:8.1} 0.05 {n5:8.1} | tau[0..4] {:?} u[0..4] {:?}",
+                    v.join(" "),
+                    vn.join(" "),
+                    &c.tau_kpa[..4.min(c.tau_kpa.len())],
+                    &c.u_mm[..4.min(c.u_mm.len())]
+                );
+                if k == 0 {
+                    s_lo = (f.values[0], fnz.values[0]);
+                } else if k + 1 == cfg.normal_stresses_kpa.len() {
+                    ratio.push(f.values[0] / s_lo.0);
+                    ratio_noisy.push(fnz.values[0] / s_lo.1);
+                }
+            }
+        }
+        println!("F_ref {f_ref:5.1}: initial-slope ratio high/low stress clean {ratio:?} noisy {ratio_noisy:?}");
+    }
 }
