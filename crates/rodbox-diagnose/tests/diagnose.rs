@@ -392,3 +392,30 @@ fn hertz_visibility_probe() {
         println!("F_ref {f_ref:5.1}: initial-slope ratio high/low stress clean {ratio:?} noisy {ratio_noisy:?}");
     }
 }
+
+/// Probe (not a check): the full proof's Hertz case at the held-out stress (108.96 kPa): features
+/// of the base model, of the fitted Hertz candidate and of the truth, at the diagnosis's time step
+/// and packing seed and at the generator's.
+#[test]
+#[ignore = "probe"]
+fn hertz_heldout_probe() {
+    let s = ProveConfig::default().diagnose.scenario;
+    let (disks, w, split) = s.geometry().unwrap();
+    let rig = Rig { width: w, split, shear_mm: 3.0 };
+    let runs: [(&str, f64, f64, u64, Option<f64>); 5] = [
+        ("base (diagnosis)", 0.363, 0.0, 1, None),
+        ("hertz 41.5 fitted (diagnosis)", 0.349, 41.5, 1, None),
+        ("hertz 52.26 truth mu (diagnosis)", 0.3819, 52.26, 1, None),
+        ("hertz 52.26 truth mu (generator dt 0.4)", 0.3819, 52.26, 1, Some(0.4)),
+        ("hertz 41.5, mu 0.3819 (diagnosis)", 0.3819, 41.5, 1, None),
+    ];
+    for (label, mu, f_ref, seed, dt) in runs {
+        let p = Params::base(mu, 0.0);
+        let p = if f_ref > 0.0 { p.with(Candidate::HertzContact, f_ref) } else { p };
+        let spec = perturbed_spec(&s, &disks, rig, 108.96, &p, seed, 1e-4, dt);
+        let c = run_curve(&spec, &Control::default()).unwrap();
+        let f = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
+        let v: Vec<String> = f.values.iter().map(|x| format!("{x:8.3}")).collect();
+        println!("{label:42}: {}", v.join(" "));
+    }
+}
