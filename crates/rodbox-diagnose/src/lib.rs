@@ -7,8 +7,8 @@
 //! ## Method
 //! 1. **Read** the recordings ([`recording`]): CSV with unit-tagged headers (m/mm, Pa/kPa),
 //!    overrides `quantity=HEADER`, normal stress given or from the file name `sigma_<Pa>.csv`.
-//! 2. **Features** per curve ([`features`]): initial slope, peak and its displacement, post-peak
-//!    softening, residual, largest and final dilation. Each is compared through a standardised
+//! 2. **Features** per curve ([`features`](mod@features)): initial slope, peak and its displacement, post-peak
+//!    softening, residual, largest and final dilation, early slope (the first 0.05 mm). Each is compared through a standardised
 //!    residual `z = (sim − rec) / sd`, `sd² = sd_sim² + sd_rec² + (tol·scale)² + q²/12`: `sd_sim` from
 //!    `scatter_seeds` simulations on packings jittered by `jitter_d` rod diameters (the failure of a
 //!    crystal is chaotic), `sd_rec` from the recording's own scatter about its running mean, a
@@ -26,7 +26,7 @@
 //!    evaluated μ gets that side extended, since the base μ has absorbed part of the missing
 //!    effect), the best magnitude refined by
 //!    golden section in log space. The interval is where the profile loss is below
-//!    `min + max(1, χ²_min/dof)` (Δχ² = 1 scaled by the reduced chi-square), never narrower than
+//!    `min + 4·max(1, χ²_min/dof)` (Δχ² = 4, 2 sd, scaled by the reduced chi-square), never narrower than
 //!    the search's resolution (log-midpoints to the neighbours). Candidates are ranked by the
 //!    fitted loss; the best is accepted only if the **held-out** loss improves by more than two
 //!    standard errors **and** BIC (χ² + k ln n) improves (ΔL = Σ z²_base − z²_cand over the
@@ -34,8 +34,11 @@
 //!    the data); otherwise `missing_physics = "none"`. Candidates whose total loss is within 2 SE of
 //!    the best's are reported as indistinguishable, with the test that would separate them. The
 //!    loading rate is diagnosed by rerunning the base model at half speed (not fitted): `rate` is
-//!    named only when nothing else is accepted, the base fit misses by > 3 sd and the features move
-//!    by > 2 sd with the rate.
+//!    named only when nothing else is accepted, the whole feature vector changes beyond the
+//!    realisation scatter (a multiple-comparison-aware test) and the slower run improves the
+//!    held-out loss by > 2 SE ([`rate`]). The accepted magnitude's interval also carries the
+//!    realisation error, from refits on other packing seeds
+//!    ([`diagnose::realisation_interval`]).
 //! 5. **Rig**: an intercept of the peaks' Mohr-Coulomb line that the base simulation of the same rig
 //!    also shows is attributed to the rig (e.g. wedging at the split edges), not to cohesion; a
 //!    peak position that stays wrong is reported as a likely rig-description mismatch.
