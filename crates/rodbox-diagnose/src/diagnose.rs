@@ -285,6 +285,18 @@ pub struct SimCurve {
     pub tau_kpa: Vec<f64>,
     /// Platen rise (mm).
     pub v_mm: Vec<f64>,
+    /// The simulation stopped (a rod left the box or the state went non-finite): its features are
+    /// +∞, so the evaluation counts as an infinitely bad fit instead of aborting the diagnosis.
+    pub failed: bool,
+}
+
+/// Features of a simulated curve; +∞ for every feature of a failed simulation.
+fn feat(c: &SimCurve) -> Features {
+    if c.failed {
+        Features { values: [f64::INFINITY; NF] }
+    } else {
+        features(&c.u_mm, &c.tau_kpa, &c.v_mm)
+    }
 }
 
 /// The residual of one region of one curve.
@@ -476,6 +488,9 @@ pub struct Diagnosis {
     pub errors: Errors,
     /// Simulations run.
     pub simulations: usize,
+    /// Simulations that stopped (lost rod, non-finite state), counted as infinitely bad fits.
+    #[serde(default)]
+    pub failed_simulations: usize,
     /// Wall time (s).
     pub wall_s: f64,
     /// Curves for the plots (not serialised).
@@ -556,6 +571,7 @@ pub fn run_curve(spec: &DirectShearSpec, ctl: &Control) -> Result<SimCurve, Diag
         u_mm: col("shear_displacement_mm"),
         tau_kpa: col("shear_stress_kpa"),
         v_mm: col("vertical_displacement_mm"),
+        failed: false,
     })
 }
 
@@ -570,6 +586,7 @@ struct Engine<'a> {
     shear_mm: f64,
     ctl: &'a Control,
     count: AtomicUsize,
+    failed: AtomicUsize,
 }
 
 impl Engine<'_> {
@@ -597,7 +614,18 @@ impl Engine<'_> {
         }
         let spec = self.spec(case, p, seed)?;
         let ctl = Control { cancel: self.ctl.cancel.clone(), progress: None, observer: None };
-        let c = run_curve(&spec, &ctl)?;
+        let c = match run_curve(&spec, &ctl) {
+            Ok(c) => c,
+            // a candidate (or μ) for which the rig loses a rod or blows up is a bad fit, not a
+            // reason to abandon the diagnosis
+            Err(DiagnoseError::Scenario(ScenarioError::Sim(
+                rodbox_sim::SimError::Lost { .. } | rodbox_sim::SimError::NonFinite { .. },
+            ))) => {
+                self.failed.fetch_add(1, Ordering::Relaxed);
+                SimCurve { failed: true, ..SimCurve::default() }
+            }
+            Err(e) => return Err(e),
+        };
         self.count.fetch_add(1, Ordering::Relaxed);
         Ok(c)
     }
@@ -618,7 +646,7 @@ impl Engine<'_> {
             .map(|ch| {
                 let mut f = Features::default();
                 for c in ch {
-                    let g = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
+                    let g = feat(c);
                     for j in 0..NF {
                         f.values[j] += g.values[j] / k as f64;
                     }
@@ -637,8 +665,10 @@ fn z_vec(sim: &Features, rec: &Features, sd: &[f64; NF]) -> [f64; NF] {
     z
 }
 
+/// Σ z² over the defined features (NaN: a feature the curve does not have, e.g. no dilation
+/// column); +∞ where the simulation failed.
 fn loss_of(z: &[f64; NF]) -> f64 {
-    z.iter().filter(|v| v.is_finite()).map(|v| v * v).sum()
+    z.iter().filter(|v| !v.is_nan()).map(|v| v * v).sum()
 }
 
 fn count_of(z: &[f64; NF]) -> usize {
@@ -716,6 +746,8 @@ fn best_and_interval(mut pts: Vec<(f64, f64)>) -> (f64, f64, [f64; 2]) {
 /// x* clamped to the evaluated range and loss* to [0, the smallest evaluated loss]. With fewer than
 /// 3 points, or a parabola that is not convex, the best evaluated point.
 pub fn parabola_min(pts: &[(f64, f64)]) -> (f64, f64) {
+    let finite: Vec<(f64, f64)> = pts.iter().cloned().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+    let pts = &finite[..];
     let best = pts.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((f64::NAN, f64::NAN));
     if pts.len() < 3 {
         return best;
@@ -873,7 +905,8 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     if shear_mm.is_nan() || shear_mm <= 0.05 {
         return Err(DiagnoseError::Input(format!("recordings too short: last shear displacement {shear_mm} mm")));
     }
-    let eng = Engine { cfg, cases, width, split, shear_mm, ctl, count: AtomicUsize::new(0) };
+    let eng =
+        Engine { cfg, cases, width, split, shear_mm, ctl, count: AtomicUsize::new(0), failed: AtomicUsize::new(0) };
     let cases = &eng.cases;
     // Recording features on the common displacement range.
     let rec: Vec<(Features, [f64; NF], SimCurve)> = cases
@@ -882,7 +915,12 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             let r = &c.recording;
             let k = r.u_mm.iter().position(|&u| u > shear_mm + 1e-9).unwrap_or(r.u_mm.len());
             let v: &[f64] = if r.v_mm.len() >= k { &r.v_mm[..k] } else { &[] };
-            let curve = SimCurve { u_mm: r.u_mm[..k].to_vec(), tau_kpa: r.tau_kpa[..k].to_vec(), v_mm: v.to_vec() };
+            let curve = SimCurve {
+                u_mm: r.u_mm[..k].to_vec(),
+                tau_kpa: r.tau_kpa[..k].to_vec(),
+                v_mm: v.to_vec(),
+                failed: false,
+            };
             (features(&curve.u_mm, &curve.tau_kpa, v), feature_sd(&curve.u_mm, &curve.tau_kpa, v), curve)
         })
         .collect();
@@ -904,14 +942,17 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let mut real_mean = vec![[f64::NAN; NF]; n];
     let mut real_var = vec![[f64::NAN; NF]; n];
     for c in 0..n {
-        let fs: Vec<Features> = scatter[c * ns as usize..(c + 1) * ns as usize]
-            .iter()
-            .map(|s| features(&s.u_mm, &s.tau_kpa, &s.v_mm))
-            .collect();
+        let fs: Vec<Features> = scatter[c * ns as usize..(c + 1) * ns as usize].iter().map(feat).collect();
         for j in 0..NF {
-            let vals: Vec<f64> = fs.iter().map(|f| f.values[j]).collect();
-            let m = vals.iter().sum::<f64>() / vals.len() as f64;
-            let var_sim = vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64;
+            // failed scatter runs (+∞) carry no scatter: the variance is over the others
+            let vals: Vec<f64> = fs.iter().map(|f| f.values[j]).filter(|v| v.is_finite()).collect();
+            let m = vals.iter().sum::<f64>() / vals.len().max(1) as f64;
+            let var_sim = if vals.len() >= 2 {
+                vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64
+            } else {
+                f64::NAN
+            };
+            let var_sim = if var_sim.is_finite() { var_sim } else { 0.0 };
             real_mean[c][j] = m;
             real_var[c][j] = var_sim;
             let var_sim = var_sim / cfg.seeds_per_eval.max(1) as f64;
@@ -1134,7 +1175,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                             let l: f64 = (0..nf)
                                 .map(|j| {
                                     let c = &out[i * nf + j];
-                                    let f = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
+                                    let f = feat(c);
                                     loss_of(&z_vec(&f, &rec[fit_idx[j]].0, &sd[fit_idx[j]]))
                                 })
                                 .sum();
@@ -1167,7 +1208,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         let jobs: Vec<(usize, Params, u64)> =
             (0..n).map(|c| (c, Params { speed_factor: 0.5, ..pb }, cfg.seed)).collect();
         let slow = eng.batch(&jobs)?;
-        let fv = |s: &SimCurve| features(&s.u_mm, &s.tau_kpa, &s.v_mm);
+        let fv = feat;
         let f_base: Vec<[f64; NF]> = base_curves.iter().map(|c| fv(c).values).collect();
         let f_slow: Vec<[f64; NF]> = slow.iter().map(|c| fv(c).values).collect();
         let floor: [f64; NF] =
@@ -1239,7 +1280,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     // 6. Rig notes: an intercept shared by the base simulation of the same rig is the rig's.
     let sig: Vec<f64> = cases.iter().map(|c| c.recording.normal_stress_kpa).collect();
     let peaks_rec: Vec<f64> = rec.iter().map(|r| r.0.values[1]).collect();
-    let peaks_sim: Vec<f64> = base_curves.iter().map(|c| features(&c.u_mm, &c.tau_kpa, &c.v_mm).values[1]).collect();
+    let peaks_sim: Vec<f64> = base_curves.iter().map(|c| feat(c).values[1]).collect();
     let c_rec = rodbox_theory::linear_fit(&sig, &peaks_rec).map(|f| f.intercept).unwrap_or(f64::NAN);
     let c_sim = rodbox_theory::linear_fit(&sig, &peaks_sim).map(|f| f.intercept).unwrap_or(f64::NAN);
     let mut rig_notes = Vec::new();
@@ -1250,6 +1291,13 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
              same rig too ({c_sim:.1} kPa, no particle cohesion): that share is the rig's (e.g. wedging of rods at the \
              split edges), not the particles'; only the excess {:.1} kPa could be cohesion",
             c_rec - c_sim
+        ));
+    }
+    let n_failed = eng.failed.load(Ordering::Relaxed);
+    if n_failed > 0 {
+        rig_notes.push(format!(
+            "{n_failed} simulation(s) stopped (a rod left the box or the state went non-finite); each counts as an \
+             infinitely bad fit of its parameters (a magnitude the rig cannot carry), not as an error"
         ));
     }
     let pu_bad = zf_all.iter().filter(|z| z[2].abs() > 3.0).count();
@@ -1301,7 +1349,32 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         fitted,
         errors,
         simulations: eng.count.load(Ordering::Relaxed),
+        failed_simulations: n_failed,
         wall_s: t0.elapsed().as_secs_f64(),
         curves,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A simulation that stopped (lost rod) is an infinitely bad fit, not a perfect one: its loss is
+    /// +∞ (v3 before this aborted the whole diagnosis; dropping the non-finite z would have scored
+    /// it 0), and the μ parabola ignores it.
+    #[test]
+    fn a_failed_simulation_is_an_infinitely_bad_fit() {
+        let rec = Features { values: [1.0; NF] };
+        let sd = [0.5; NF];
+        let failed = SimCurve { failed: true, ..SimCurve::default() };
+        let z = z_vec(&feat(&failed), &rec, &sd);
+        assert_eq!(loss_of(&z), f64::INFINITY);
+        // a feature the curve does not have (NaN) is still left out
+        let mut ok = Features { values: [1.5; NF] };
+        ok.values[5] = f64::NAN;
+        assert!((loss_of(&z_vec(&ok, &rec, &sd)) - (NF - 1) as f64).abs() < 1e-12);
+        let f = |x: f64| 4.0 + 300.0 * (x - 0.41).powi(2);
+        let (x, y) = parabola_min(&[(0.3, f(0.3)), (0.38, f(0.38)), (0.46, f(0.46)), (0.55, f64::INFINITY)]);
+        assert!((x - 0.41).abs() < 1e-9 && (y - 4.0).abs() < 1e-9, "{x} {y}");
+    }
 }

@@ -261,6 +261,7 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
                 u_mm: add_noise(&c.u_mm, 0.01, &mut rng),
                 tau_kpa: add_noise(&c.tau_kpa, 0.3, &mut rng),
                 v_mm: add_noise(&c.v_mm, 0.01, &mut rng),
+                failed: false,
             };
             let mut noisy = noisy;
             noisy.u_mm[0] = 0.0;
