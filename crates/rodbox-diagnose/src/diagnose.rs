@@ -1,6 +1,6 @@
 //! The diagnosis: base calibration, standardised region residuals, candidate physics, acceptance.
 
-use crate::features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS};
+use crate::features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
 use crate::recording::Recording;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -214,6 +214,15 @@ pub struct DiagnoseConfig {
     pub mu_extend: usize,
     /// Golden-section refinements of the best magnitude between its grid neighbours (default 3).
     pub refine_iters: usize,
+    /// Δχ² of the magnitude interval before the reduced-chi-square scaling (default 4: 2 sd,
+    /// about 95 %).
+    #[serde(default = "four")]
+    pub interval_delta_chi2: f64,
+    /// Extra packing seeds on which the accepted candidate's magnitude is refitted to measure the
+    /// realisation error of the fit (default 2; 0 = the profile interval alone). See
+    /// [`realisation_interval`].
+    #[serde(default = "two")]
+    pub interval_seeds: usize,
     /// Relative model-form tolerance added to every feature's sd, as a fraction of the feature's
     /// mean magnitude over the recordings (default 0.02).
     pub model_tolerance: f64,
@@ -239,6 +248,8 @@ impl Default for DiagnoseConfig {
             mu_factors: vec![0.75, 0.95, 1.15],
             refine_iters: 3,
             mu_extend: 2,
+            interval_delta_chi2: 4.0,
+            interval_seeds: 2,
             model_tolerance: 0.02,
             rate_check: true,
             seed: 1,
@@ -249,6 +260,10 @@ impl Default for DiagnoseConfig {
 
 fn two() -> usize {
     2
+}
+
+fn four() -> f64 {
+    4.0
 }
 
 /// One recording to diagnose, with its packing if the recording comes with one (e.g. the settled
@@ -270,6 +285,18 @@ pub struct SimCurve {
     pub tau_kpa: Vec<f64>,
     /// Platen rise (mm).
     pub v_mm: Vec<f64>,
+    /// The simulation stopped (a rod left the box or the state went non-finite): its features are
+    /// +∞, so the evaluation counts as an infinitely bad fit instead of aborting the diagnosis.
+    pub failed: bool,
+}
+
+/// Features of a simulated curve; +∞ for every feature of a failed simulation.
+fn feat(c: &SimCurve) -> Features {
+    if c.failed {
+        Features { values: [f64::INFINITY; NF] }
+    } else {
+        features(&c.u_mm, &c.tau_kpa, &c.v_mm)
+    }
 }
 
 /// The residual of one region of one curve.
@@ -321,9 +348,11 @@ pub struct CandidateResult {
     pub unit: String,
     /// Fitted magnitude.
     pub value: f64,
-    /// Interval of the magnitude: the profile loss (min over μ) below `min + max(1, χ²/dof)` (a
-    /// Δχ² of 1 scaled by the fit's reduced chi-square), widened to the search's resolution (half
-    /// the log-spacing to the evaluated neighbours of the best point).
+    /// Interval of the magnitude (about 95 %): the profile loss (min over μ) below
+    /// `min + Δ·max(1, χ²/dof)` (Δ = `interval_delta_chi2`, scaled by the fit's reduced
+    /// chi-square), widened to the search's resolution (half the log-spacing to the evaluated
+    /// neighbours of the best point), and, for the accepted candidate, by the realisation error
+    /// measured by refitting on other packing seeds ([`realisation_interval`]).
     pub interval: [f64; 2],
     /// μ fitted jointly.
     pub mu: f64,
@@ -344,6 +373,13 @@ pub struct CandidateResult {
     /// (Best candidate only) other candidates whose losses are within the noise of this one's.
     #[serde(default)]
     pub indistinguishable_from: Vec<Indistinguishable>,
+    /// The profile-loss interval alone (noise and misfit, before the realisation error).
+    #[serde(default)]
+    pub interval_profile: [f64; 2],
+    /// (Accepted candidate only) the magnitudes refitted on other packing seeds, from which the
+    /// realisation error in `interval` comes.
+    #[serde(default)]
+    pub interval_seed_estimates: Vec<f64>,
 }
 
 /// A candidate the data cannot tell apart from the best one.
@@ -366,7 +402,8 @@ pub struct FittedParameter {
     pub name: String,
     /// Value.
     pub value: f64,
-    /// Interval (loss < min + 1).
+    /// Interval (μ of the base fit: loss < min + 1 over the golden-section points; the
+    /// candidate's magnitude: see [`CandidateResult::interval`]; NaN, written as null, where none).
     pub interval: [f64; 2],
     /// Unit.
     pub unit: String,
@@ -389,14 +426,7 @@ pub struct Errors {
     pub n_heldout: usize,
 }
 
-/// The rate check (rerun at half the shear speed).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RateCheck {
-    /// Largest change of a feature, in units of its simulation sd.
-    pub max_change_sd: f64,
-    /// Whether the rate is implicated (a change > 2 sd).
-    pub sensitive: bool,
-}
+pub use crate::rate::RateCheck;
 
 /// Physics on the issue's list that the engine does not model yet.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -458,6 +488,9 @@ pub struct Diagnosis {
     pub errors: Errors,
     /// Simulations run.
     pub simulations: usize,
+    /// Simulations that stopped (lost rod, non-finite state), counted as infinitely bad fits.
+    #[serde(default)]
+    pub failed_simulations: usize,
     /// Wall time (s).
     pub wall_s: f64,
     /// Curves for the plots (not serialised).
@@ -538,11 +571,12 @@ pub fn run_curve(spec: &DirectShearSpec, ctl: &Control) -> Result<SimCurve, Diag
         u_mm: col("shear_displacement_mm"),
         tau_kpa: col("shear_stress_kpa"),
         v_mm: col("vertical_displacement_mm"),
+        failed: false,
     })
 }
 
 /// Loss, z per case and curves of one evaluation.
-type LossOut = (f64, Vec<[f64; 7]>, Vec<SimCurve>);
+type LossOut = (f64, Vec<[f64; NF]>, Vec<SimCurve>);
 
 struct Engine<'a> {
     cfg: &'a DiagnoseConfig,
@@ -552,6 +586,7 @@ struct Engine<'a> {
     shear_mm: f64,
     ctl: &'a Control,
     count: AtomicUsize,
+    failed: AtomicUsize,
 }
 
 impl Engine<'_> {
@@ -579,7 +614,18 @@ impl Engine<'_> {
         }
         let spec = self.spec(case, p, seed)?;
         let ctl = Control { cancel: self.ctl.cancel.clone(), progress: None, observer: None };
-        let c = run_curve(&spec, &ctl)?;
+        let c = match run_curve(&spec, &ctl) {
+            Ok(c) => c,
+            // a candidate (or μ) for which the rig loses a rod or blows up is a bad fit, not a
+            // reason to abandon the diagnosis
+            Err(DiagnoseError::Scenario(ScenarioError::Sim(
+                rodbox_sim::SimError::Lost { .. } | rodbox_sim::SimError::NonFinite { .. },
+            ))) => {
+                self.failed.fetch_add(1, Ordering::Relaxed);
+                SimCurve { failed: true, ..SimCurve::default() }
+            }
+            Err(e) => return Err(e),
+        };
         self.count.fetch_add(1, Ordering::Relaxed);
         Ok(c)
     }
@@ -600,8 +646,8 @@ impl Engine<'_> {
             .map(|ch| {
                 let mut f = Features::default();
                 for c in ch {
-                    let g = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
-                    for j in 0..7 {
+                    let g = feat(c);
+                    for j in 0..NF {
                         f.values[j] += g.values[j] / k as f64;
                     }
                 }
@@ -611,19 +657,21 @@ impl Engine<'_> {
     }
 }
 
-fn z_vec(sim: &Features, rec: &Features, sd: &[f64; 7]) -> [f64; 7] {
-    let mut z = [f64::NAN; 7];
-    for j in 0..7 {
+fn z_vec(sim: &Features, rec: &Features, sd: &[f64; NF]) -> [f64; NF] {
+    let mut z = [f64::NAN; NF];
+    for j in 0..NF {
         z[j] = (sim.values[j] - rec.values[j]) / sd[j];
     }
     z
 }
 
-fn loss_of(z: &[f64; 7]) -> f64 {
-    z.iter().filter(|v| v.is_finite()).map(|v| v * v).sum()
+/// Σ z² over the defined features (NaN: a feature the curve does not have, e.g. no dilation
+/// column); +∞ where the simulation failed.
+fn loss_of(z: &[f64; NF]) -> f64 {
+    z.iter().filter(|v| !v.is_nan()).map(|v| v * v).sum()
 }
 
-fn count_of(z: &[f64; 7]) -> usize {
+fn count_of(z: &[f64; NF]) -> usize {
     z.iter().filter(|v| v.is_finite()).count()
 }
 
@@ -698,6 +746,8 @@ fn best_and_interval(mut pts: Vec<(f64, f64)>) -> (f64, f64, [f64; 2]) {
 /// x* clamped to the evaluated range and loss* to [0, the smallest evaluated loss]. With fewer than
 /// 3 points, or a parabola that is not convex, the best evaluated point.
 pub fn parabola_min(pts: &[(f64, f64)]) -> (f64, f64) {
+    let finite: Vec<(f64, f64)> = pts.iter().cloned().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+    let pts = &finite[..];
     let best = pts.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((f64::NAN, f64::NAN));
     if pts.len() < 3 {
         return best;
@@ -758,12 +808,13 @@ fn interp(nodes: &[(f64, f64)], x: f64) -> f64 {
 }
 
 /// Best point of a profile `(x > 0, loss)` and its interval: where the loss, interpolated linearly
-/// in ln x between evaluated points, is below `min + max(1, min/dof)` (Δχ² = 1 scaled by the
+/// in ln x between evaluated points, is below `min + Δ·max(1, min/dof)` (Δ = `delta_chi2`: 1 for
+/// 1 sd, 4 for 2 sd; scaled by the
 /// reduced chi-square, so that a fit whose residuals exceed their sd gets a proportionally wider
 /// interval), widened to at least the search's resolution: the log-midpoints to the evaluated
 /// neighbours of the best point (a grid cannot locate a minimum better than that). At the edge
 /// of the evaluated range the interval extends to the edge point.
-pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64) -> (f64, f64, [f64; 2]) {
+pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64, delta_chi2: f64) -> (f64, f64, [f64; 2]) {
     pts.retain(|p| p.0 > 0.0 && p.1.is_finite());
     if pts.is_empty() {
         return (f64::NAN, f64::NAN, [f64::NAN, f64::NAN]);
@@ -771,7 +822,7 @@ pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64) -> (f64, f64, [f64; 
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     pts.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12 * a.0.abs().max(1.0));
     let (ib, &(xb, fb)) = pts.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).expect("points");
-    let thr = fb + (fb / dof.max(1.0)).max(1.0);
+    let thr = fb + delta_chi2 * (fb / dof.max(1.0)).max(1.0);
     let lx: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
     let mut lo = lx[ib];
     let mut i = ib;
@@ -801,6 +852,43 @@ pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64) -> (f64, f64, [f64; 
     (xb, fb, [lo.min(res_lo).exp(), hi.max(res_hi).exp()])
 }
 
+/// Two-sided 97.5 % quantile of Student's t with `nu` degrees of freedom (2 for ν > 30).
+fn t975(nu: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    if nu == 0 {
+        f64::INFINITY
+    } else {
+        T.get(nu - 1).copied().unwrap_or(2.0)
+    }
+}
+
+/// The magnitude interval with the realisation error of the fit: `profile` is the profile-loss
+/// interval of the best magnitude `best` (noise, scaled for misfit; see [`profile_interval`]) and
+/// `estimates` the magnitudes fitted on other packing seeds (the realisation of the diagnosis's
+/// packing moves the fit). In ln(magnitude), with `s` the sample sd of `estimates ∪ {best}`, the
+/// realisation half-width is `t₉₇.₅(ν)·√2·s` (ν = the number of estimates; √2 because the
+/// recording is one realisation too, as uncertain as the diagnosis's), added in quadrature to
+/// each side of the profile interval. With no estimates, or all equal, the profile interval is
+/// returned unchanged, so the result is never narrower than it (and so never narrower than the
+/// search's resolution).
+pub fn realisation_interval(best: f64, profile: [f64; 2], estimates: &[f64]) -> [f64; 2] {
+    let mut l: Vec<f64> = estimates.iter().filter(|x| **x > 0.0 && x.is_finite()).map(|x| x.ln()).collect();
+    if l.is_empty() || best.is_nan() || best <= 0.0 {
+        return profile;
+    }
+    l.push(best.ln());
+    let m = l.iter().sum::<f64>() / l.len() as f64;
+    let s = (l.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (l.len() - 1) as f64).sqrt();
+    let w = t975(l.len() - 1) * std::f64::consts::SQRT_2 * s;
+    let (lb, lo, hi) = (best.ln(), profile[0].ln(), profile[1].ln());
+    let dlo = ((lb - lo).max(0.0).powi(2) + w * w).sqrt();
+    let dhi = ((hi - lb).max(0.0).powi(2) + w * w).sqrt();
+    [(lb - dlo).exp(), (lb + dhi).exp()]
+}
+
 /// Runs the diagnosis of direct shear recordings (one per normal stress, at least 2).
 pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Result<Diagnosis, DiagnoseError> {
     let t0 = Instant::now();
@@ -817,21 +905,27 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     if shear_mm.is_nan() || shear_mm <= 0.05 {
         return Err(DiagnoseError::Input(format!("recordings too short: last shear displacement {shear_mm} mm")));
     }
-    let eng = Engine { cfg, cases, width, split, shear_mm, ctl, count: AtomicUsize::new(0) };
+    let eng =
+        Engine { cfg, cases, width, split, shear_mm, ctl, count: AtomicUsize::new(0), failed: AtomicUsize::new(0) };
     let cases = &eng.cases;
     // Recording features on the common displacement range.
-    let rec: Vec<(Features, [f64; 7], SimCurve)> = cases
+    let rec: Vec<(Features, [f64; NF], SimCurve)> = cases
         .iter()
         .map(|c| {
             let r = &c.recording;
             let k = r.u_mm.iter().position(|&u| u > shear_mm + 1e-9).unwrap_or(r.u_mm.len());
             let v: &[f64] = if r.v_mm.len() >= k { &r.v_mm[..k] } else { &[] };
-            let curve = SimCurve { u_mm: r.u_mm[..k].to_vec(), tau_kpa: r.tau_kpa[..k].to_vec(), v_mm: v.to_vec() };
+            let curve = SimCurve {
+                u_mm: r.u_mm[..k].to_vec(),
+                tau_kpa: r.tau_kpa[..k].to_vec(),
+                v_mm: v.to_vec(),
+                failed: false,
+            };
             (features(&curve.u_mm, &curve.tau_kpa, v), feature_sd(&curve.u_mm, &curve.tau_kpa, v), curve)
         })
         .collect();
-    let mut scale = [0.0; 7];
-    for j in 0..7 {
+    let mut scale = [0.0; NF];
+    for j in 0..NF {
         let vals: Vec<f64> = rec.iter().map(|r| r.0.values[j].abs()).filter(|v| v.is_finite()).collect();
         scale[j] = if vals.is_empty() { 0.0 } else { vals.iter().sum::<f64>() / vals.len() as f64 };
     }
@@ -844,16 +938,23 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let jobs: Vec<(usize, Params, u64)> =
         (0..n).flat_map(|c| (0..ns).map(move |s| (c, p0, cfg.seed + 100 + s))).collect();
     let scatter = eng.batch(&jobs)?;
-    let mut sd = vec![[0.0; 7]; n];
+    let mut sd = vec![[0.0; NF]; n];
+    let mut real_mean = vec![[f64::NAN; NF]; n];
+    let mut real_var = vec![[f64::NAN; NF]; n];
     for c in 0..n {
-        let fs: Vec<Features> = scatter[c * ns as usize..(c + 1) * ns as usize]
-            .iter()
-            .map(|s| features(&s.u_mm, &s.tau_kpa, &s.v_mm))
-            .collect();
-        for j in 0..7 {
-            let vals: Vec<f64> = fs.iter().map(|f| f.values[j]).collect();
-            let m = vals.iter().sum::<f64>() / vals.len() as f64;
-            let var_sim = vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64;
+        let fs: Vec<Features> = scatter[c * ns as usize..(c + 1) * ns as usize].iter().map(feat).collect();
+        for j in 0..NF {
+            // failed scatter runs (+∞) carry no scatter: the variance is over the others
+            let vals: Vec<f64> = fs.iter().map(|f| f.values[j]).filter(|v| v.is_finite()).collect();
+            let m = vals.iter().sum::<f64>() / vals.len().max(1) as f64;
+            let var_sim = if vals.len() >= 2 {
+                vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64
+            } else {
+                f64::NAN
+            };
+            let var_sim = if var_sim.is_finite() { var_sim } else { 0.0 };
+            real_mean[c][j] = m;
+            real_var[c][j] = var_sim;
             let var_sim = var_sim / cfg.seeds_per_eval.max(1) as f64;
             let tol = cfg.model_tolerance * scale[j];
             let q = if FEATURE_UNITS[j] == "mm" { 0.01 } else { 0.3 };
@@ -863,7 +964,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let loss_cases = |idx: &[usize], p: Params| -> Result<LossOut, DiagnoseError> {
         let pts: Vec<(usize, Params)> = idx.iter().map(|&c| (c, p)).collect();
         let out = eng.eval(&pts)?;
-        let zs: Vec<[f64; 7]> = idx.iter().zip(&out).map(|(&c, (f, _))| z_vec(f, &rec[c].0, &sd[c])).collect();
+        let zs: Vec<[f64; NF]> = idx.iter().zip(&out).map(|(&c, (f, _))| z_vec(f, &rec[c].0, &sd[c])).collect();
         Ok((zs.iter().map(loss_of).sum(), zs, out.into_iter().map(|o| o.1).collect()))
     };
     // 2. Base calibration of μ on the fitted curves.
@@ -881,7 +982,9 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let lb_ho = loss_of(&zb_all[holdout]);
     // 3. Candidates: grid of magnitude × μ factor, then refine the magnitude.
     ctl.report(2.0 / total_steps, "candidates");
-    let mut results: Vec<(CandidateResult, Params, Candidate, Vec<[f64; 7]>)> = Vec::new();
+    // (result, parameters, candidate, z of every curve, μ profile nodes (ln magnitude, μ))
+    type Fit = (CandidateResult, Params, Candidate, Vec<[f64; NF]>, Vec<(f64, f64)>);
+    let mut results: Vec<Fit> = Vec::new();
     for &cand in &cfg.candidates {
         let grid = cand.default_grid();
         let pts: Vec<Params> = grid
@@ -966,7 +1069,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             }
         }
         let dof = nfit.saturating_sub(2).max(1) as f64;
-        let (mbest, _, interval) = profile_interval(prof, dof);
+        let (mbest, _, interval) = profile_interval(prof, dof, cfg.interval_delta_chi2);
         let pc = Params { mu: mu_of(mbest), ..pb }.with(cand, mbest);
         let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
         let (lho, zho, _) = loss_cases(&[holdout], pc)?;
@@ -999,18 +1102,21 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 bic,
                 accepted: false,
                 indistinguishable_from: Vec::new(),
+                interval_profile: interval,
+                interval_seed_estimates: Vec::new(),
             },
             pc,
             cand,
-            zfit_c.into_iter().chain(zho).collect::<Vec<[f64; 7]>>(),
+            zfit_c.into_iter().chain(zho).collect::<Vec<[f64; NF]>>(),
+            mu_at.clone(),
         ));
     }
     results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
     // Candidates the data cannot tell apart from the best: the difference of their total losses
     // (fitted + held out) is within 2 SE of the noise, SE = 2·sqrt(Σ (z_best − z_other)²).
-    if let Some(((best, _, cb, zb), rest)) = results.split_first_mut() {
+    if let Some(((best, _, cb, zb, _), rest)) = results.split_first_mut() {
         let lb: f64 = zb.iter().map(loss_of).sum();
-        for (r, _, c, z) in rest.iter() {
+        for (r, _, c, z, _) in rest.iter() {
             let lo: f64 = z.iter().map(loss_of).sum();
             let se = 2.0
                 * zb.iter()
@@ -1029,13 +1135,58 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             }
         }
     }
-    let mut results: Vec<(CandidateResult, Params)> = results.into_iter().map(|(r, p, _, _)| (r, p)).collect();
+    type Ranked = (CandidateResult, Params, Candidate, Vec<(f64, f64)>);
+    let mut results: Vec<Ranked> = results.into_iter().map(|(r, p, c, _, m)| (r, p, c, m)).collect();
     let mut missing = "none".to_string();
     let mut pfinal = pb;
     let mut fitted = vec![FittedParameter { name: "mu".into(), value: mu_b, interval: mu_int, unit: "-".into() }];
-    if let Some((r, p)) = results.first_mut() {
+    if let Some((r, p, cand, mu_at)) = results.first_mut() {
         let pass = r.heldout_improvement > 2.0 * r.heldout_se && r.heldout_improvement > 0.0 && r.bic[1] < r.bic[0];
         if pass {
+            // Realisation error of the fit: refit the magnitude on `interval_seeds` other packing
+            // seeds (μ from this fit's profile at each magnitude) over the best magnitude, its grid
+            // neighbours and the log-midpoints between them; the spread of those fits widens the
+            // interval (see `realisation_interval`).
+            if cfg.interval_seeds > 0 {
+                ctl.report(2.9 / total_steps, "interval: refit on other packing seeds");
+                let grid = cand.default_grid();
+                let mb = r.value;
+                let below = grid.iter().cloned().filter(|&g| g < mb * (1.0 - 1e-9)).fold(f64::NAN, f64::max);
+                let above = grid.iter().cloned().filter(|&g| g > mb * (1.0 + 1e-9)).fold(f64::NAN, f64::min);
+                let mut mags = vec![mb];
+                for g in [below, above] {
+                    if g.is_finite() {
+                        mags.push(g);
+                        mags.push((g * mb).sqrt());
+                    }
+                }
+                mags.sort_by(|a, b| a.total_cmp(b));
+                let pts: Vec<Params> =
+                    mags.iter().map(|&m| Params { mu: interp(mu_at, m.ln()), ..pb }.with(*cand, m)).collect();
+                let mut estimates = Vec::new();
+                for k in 1..=cfg.interval_seeds as u64 {
+                    let seed = cfg.seed + 1000 * k;
+                    let jobs: Vec<(usize, Params, u64)> =
+                        pts.iter().flat_map(|&q| fit_idx.iter().map(move |&c| (c, q, seed))).collect();
+                    let out = eng.batch(&jobs)?;
+                    let nf = fit_idx.len();
+                    let prof: Vec<(f64, f64)> = (0..pts.len())
+                        .map(|i| {
+                            let l: f64 = (0..nf)
+                                .map(|j| {
+                                    let c = &out[i * nf + j];
+                                    let f = feat(c);
+                                    loss_of(&z_vec(&f, &rec[fit_idx[j]].0, &sd[fit_idx[j]]))
+                                })
+                                .sum();
+                            (mags[i].ln(), l)
+                        })
+                        .collect();
+                    estimates.push(parabola_min(&prof).0.exp());
+                }
+                r.interval = realisation_interval(mb, r.interval_profile, &estimates);
+                r.interval_seed_estimates = estimates;
+            }
             r.accepted = true;
             missing = r.name.clone();
             pfinal = *p;
@@ -1057,34 +1208,30 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         let jobs: Vec<(usize, Params, u64)> =
             (0..n).map(|c| (c, Params { speed_factor: 0.5, ..pb }, cfg.seed)).collect();
         let slow = eng.batch(&jobs)?;
-        let mut worst: f64 = 0.0;
-        for c in 0..n {
-            let f1 = features(&base_curves[c].u_mm, &base_curves[c].tau_kpa, &base_curves[c].v_mm);
-            let f2 = features(&slow[c].u_mm, &slow[c].tau_kpa, &slow[c].v_mm);
-            for j in 0..7 {
-                let s = sd[c][j] * std::f64::consts::SQRT_2;
-                let ch = ((f2.values[j] - f1.values[j]) / s).abs();
-                if ch.is_finite() {
-                    worst = worst.max(ch);
-                }
-            }
-        }
-        rate = Some(RateCheck { max_change_sd: worst, sensitive: worst > 2.0 });
+        let fv = feat;
+        let f_base: Vec<[f64; NF]> = base_curves.iter().map(|c| fv(c).values).collect();
+        let f_slow: Vec<[f64; NF]> = slow.iter().map(|c| fv(c).values).collect();
+        let floor: [f64; NF] =
+            std::array::from_fn(|j| if FEATURE_UNITS[j] == "mm" { 0.01 } else { 0.3 } / 12f64.sqrt());
+        let (sd_real, nu) = crate::rate::pooled_realisation_sd(&real_mean, &real_var, ns as usize, &floor);
+        let zb_ho = z_vec(&fv(&base_curves[holdout]), &rec[holdout].0, &sd[holdout]);
+        let zs_ho = z_vec(&fv(&slow[holdout]), &rec[holdout].0, &sd[holdout]);
+        rate = Some(crate::rate::rate_verdict(&f_base, &f_slow, &sd_real, nu, &zb_ho, &zs_ho));
     }
-    let worst_base_fit =
-        fit_idx.iter().flat_map(|&c| zb_all[c].iter()).filter(|v| v.is_finite()).fold(0.0f64, |a, v| a.max(v.abs()));
-    if missing == "none" && worst_base_fit > 3.0 && rate.map(|r| r.sensitive).unwrap_or(false) {
+    // `rate` only where no candidate is accepted and the slower run both changes the simulation
+    // beyond its realisation scatter and moves it toward the recording (see `crate::rate`)
+    if missing == "none" && rate.map(|r| r.sensitive).unwrap_or(false) {
         missing = "rate".into();
     }
     // 5. Final residuals.
     let (_, zf_all, final_curves) =
         if pfinal == pb { (0.0, zb_all.clone(), base_curves.clone()) } else { loss_cases(&all, pfinal)? };
-    let residuals = |zs: &[[f64; 7]], curves: &[SimCurve]| -> Vec<RegionResidual> {
+    let residuals = |zs: &[[f64; NF]], curves: &[SimCurve]| -> Vec<RegionResidual> {
         let mut out = Vec::new();
         for c in 0..n {
             let f = features(&curves[c].u_mm, &curves[c].tau_kpa, &curves[c].v_mm);
             let _ = f;
-            for j in 0..7 {
+            for j in 0..NF {
                 let r = rec[c].0.values[j];
                 let z = zs[c][j];
                 let diff = z * sd[c][j];
@@ -1107,7 +1254,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let residuals_before = residuals(&zb_all, &base_curves);
     let residuals_after = residuals(&zf_all, &final_curves);
     let mut mismatch = Vec::new();
-    for j in 0..7 {
+    for j in 0..NF {
         let rows: Vec<(f64, f64, f64)> = (0..n)
             .map(|c| (cases[c].recording.normal_stress_kpa, zb_all[c][j] * sd[c][j], zb_all[c][j]))
             .filter(|r| r.2.is_finite())
@@ -1133,7 +1280,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     // 6. Rig notes: an intercept shared by the base simulation of the same rig is the rig's.
     let sig: Vec<f64> = cases.iter().map(|c| c.recording.normal_stress_kpa).collect();
     let peaks_rec: Vec<f64> = rec.iter().map(|r| r.0.values[1]).collect();
-    let peaks_sim: Vec<f64> = base_curves.iter().map(|c| features(&c.u_mm, &c.tau_kpa, &c.v_mm).values[1]).collect();
+    let peaks_sim: Vec<f64> = base_curves.iter().map(|c| feat(c).values[1]).collect();
     let c_rec = rodbox_theory::linear_fit(&sig, &peaks_rec).map(|f| f.intercept).unwrap_or(f64::NAN);
     let c_sim = rodbox_theory::linear_fit(&sig, &peaks_sim).map(|f| f.intercept).unwrap_or(f64::NAN);
     let mut rig_notes = Vec::new();
@@ -1144,6 +1291,13 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
              same rig too ({c_sim:.1} kPa, no particle cohesion): that share is the rig's (e.g. wedging of rods at the \
              split edges), not the particles'; only the excess {:.1} kPa could be cohesion",
             c_rec - c_sim
+        ));
+    }
+    let n_failed = eng.failed.load(Ordering::Relaxed);
+    if n_failed > 0 {
+        rig_notes.push(format!(
+            "{n_failed} simulation(s) stopped (a rod left the box or the state went non-finite); each counts as an \
+             infinitely bad fit of its parameters (a magnitude the rig cannot carry), not as an error"
         ));
     }
     let pu_bad = zf_all.iter().filter(|z| z[2].abs() > 3.0).count();
@@ -1195,7 +1349,32 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         fitted,
         errors,
         simulations: eng.count.load(Ordering::Relaxed),
+        failed_simulations: n_failed,
         wall_s: t0.elapsed().as_secs_f64(),
         curves,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A simulation that stopped (lost rod) is an infinitely bad fit, not a perfect one: its loss is
+    /// +∞ (v3 before this aborted the whole diagnosis; dropping the non-finite z would have scored
+    /// it 0), and the μ parabola ignores it.
+    #[test]
+    fn a_failed_simulation_is_an_infinitely_bad_fit() {
+        let rec = Features { values: [1.0; NF] };
+        let sd = [0.5; NF];
+        let failed = SimCurve { failed: true, ..SimCurve::default() };
+        let z = z_vec(&feat(&failed), &rec, &sd);
+        assert_eq!(loss_of(&z), f64::INFINITY);
+        // a feature the curve does not have (NaN) is still left out
+        let mut ok = Features { values: [1.5; NF] };
+        ok.values[5] = f64::NAN;
+        assert!((loss_of(&z_vec(&ok, &rec, &sd)) - (NF - 1) as f64).abs() < 1e-12);
+        let f = |x: f64| 4.0 + 300.0 * (x - 0.41).powi(2);
+        let (x, y) = parabola_min(&[(0.3, f(0.3)), (0.38, f(0.38)), (0.46, f(0.46)), (0.55, f64::INFINITY)]);
+        assert!((x - 0.41).abs() < 1e-9 && (y - 4.0).abs() < 1e-9, "{x} {y}");
+    }
 }
