@@ -112,7 +112,7 @@ fn write_wall(dir: &Path, res: &ScenarioResult, r: &WallTestResult) -> Result<()
         "{} rods (d = {:.1} mm), packing `{}`, backfill H = {:.4} m, W = {:.3} m, γ = {:.0} N/m³, settled porosity {:.2} % (interior window), packing porosity {:.2} % ({}). Time step {:.3e} s; wall-clock {:.1} s.\n\n",
         r.particles,
         r.spec.diameter * 1e3,
-        packing_name(r),
+        packing_name(&r.spec.packing),
         r.height_m,
         r.width_m,
         r.unit_weight_n_per_m3,
@@ -171,22 +171,27 @@ fn write_wall(dir: &Path, res: &ScenarioResult, r: &WallTestResult) -> Result<()
     write_atomic(&dir.join("report.md"), &md)
 }
 
-/// Short name of the packing of a wall test.
-pub fn packing_name(r: &WallTestResult) -> String {
-    match &r.spec.packing {
-        rodbox_scenarios::wall::BackfillPacking::Square { diameter_spread_m, seed } => {
+/// Short name of a backfill packing (wall and biaxial tests).
+pub fn packing_name(p: &rodbox_scenarios::wall::BackfillPacking) -> String {
+    use rodbox_scenarios::wall::BackfillPacking as P;
+    match p {
+        P::Square { diameter_spread_m, seed } => {
             if *diameter_spread_m > 0.0 {
                 format!("square lattice, rod diameters in [d - {:.3} mm, d], seed {seed}", diameter_spread_m * 1e3)
             } else {
                 "square lattice (exact)".into()
             }
         }
-        rodbox_scenarios::wall::BackfillPacking::Hexagonal => "hexagonal lattice".into(),
-        rodbox_scenarios::wall::BackfillPacking::Random { seed, porosity, .. } => {
-            format!("random {:.1} % seed {seed}", porosity * 100.0)
+        P::Hexagonal => "hexagonal lattice".into(),
+        P::Random { seed, porosity, dispersion } => {
+            if *dispersion > 0.0 {
+                format!("random {:.1} % seed {seed}, size dispersion {dispersion}", porosity * 100.0)
+            } else {
+                format!("random {:.1} % seed {seed}", porosity * 100.0)
+            }
         }
-        rodbox_scenarios::wall::BackfillPacking::Deposited { seed, .. } => format!("gravity deposition, seed {seed}"),
-        rodbox_scenarios::wall::BackfillPacking::Disks { .. } => "from file".into(),
+        P::Deposited { seed, .. } => format!("gravity deposition, seed {seed}"),
+        P::Disks { disks } => format!("{} disks from file", disks.len()),
     }
 }
 
@@ -232,7 +237,7 @@ fn write_biaxial(dir: &Path, res: &ScenarioResult, r: &BiaxialResult) -> Result<
         "{} rods (d = {:.1} mm), packing `{}` (packing porosity {:.2} %, {}). Consolidated specimen W0 = {:.4} m, H0 = {:.4} m, porosity {:.2} %, coordination {:.2}; σ3 = {:.3} kPa. Time step {:.3e} s; wall-clock {:.1} s (shear {:.1} s).\n\n",
         r.particles,
         r.spec.diameter * 1e3,
-        biaxial_packing_name(&r.spec.packing),
+        packing_name(&r.spec.packing),
         100.0 * r.packing_porosity,
         r.packing_porosity_definition,
         r.width_m,
@@ -301,22 +306,6 @@ fn write_biaxial(dir: &Path, res: &ScenarioResult, r: &BiaxialResult) -> Result<
         }
     }
     write_atomic(&dir.join("report.md"), &md)
-}
-
-/// Short name of a biaxial specimen's packing.
-fn biaxial_packing_name(p: &rodbox_scenarios::wall::BackfillPacking) -> String {
-    use rodbox_scenarios::wall::BackfillPacking as P;
-    match p {
-        P::Random { seed, porosity, dispersion } => {
-            format!("random {:.1} % seed {seed}, dispersion {dispersion}", porosity * 100.0)
-        }
-        P::Square { diameter_spread_m, seed } => {
-            format!("square lattice, diameter spread {:.3} mm, seed {seed}", diameter_spread_m * 1e3)
-        }
-        P::Hexagonal => "hexagonal lattice".into(),
-        P::Deposited { seed, .. } => format!("gravity deposition, seed {seed}"),
-        P::Disks { disks } => format!("{} disks from file", disks.len()),
-    }
 }
 
 #[cfg(test)]
