@@ -78,7 +78,7 @@ pub struct BiaxialSpec {
     #[serde(default = "default_model")]
     pub model: SimSpec,
     /// Rod diameter (m), default 0.006.
-    #[serde(default = "default_d")]
+    #[serde(default = "crate::wall::default_d")]
     pub diameter: Real,
     /// Rods per layer, default 40.
     #[serde(default = "default_n")]
@@ -87,7 +87,7 @@ pub struct BiaxialSpec {
     #[serde(default = "default_n")]
     pub layers: usize,
     /// Initial packing (the wall test's options; default random at 20.7 %, seed 0).
-    #[serde(default = "default_packing")]
+    #[serde(default = "crate::wall::default_packing")]
     pub packing: BackfillPacking,
     /// Confining stress σ3 (Pa), default 1250: the mid-depth vertical stress γH/2 of the wall
     /// test's backfill (γ ≈ 21.0 kN/m³, H ≈ 0.119 m).
@@ -108,7 +108,7 @@ pub struct BiaxialSpec {
     pub loading_local_damping: Real,
     /// Critical damping ratio of the contact dashpots (0..1), default 0.2, used when
     /// `model.material.contact.damping` is `none` (as the wall test).
-    #[serde(default = "default_contact_damping")]
+    #[serde(default = "crate::wall::default_contact_damping")]
     pub contact_damping_ratio: Real,
     /// Moves every rod of the initial packing by up to this distance (m) in x and y (default 0);
     /// `certify` uses 1e-6 d to measure a run's own chaotic scatter.
@@ -139,14 +139,8 @@ pub struct BiaxialSpec {
 pub fn default_model() -> SimSpec {
     SimSpec { gravity: Vec2::ZERO, ..SimSpec::default() }
 }
-fn default_d() -> Real {
-    0.006
-}
 fn default_n() -> usize {
     40
-}
-fn default_packing() -> BackfillPacking {
-    BackfillPacking::Random { porosity: 0.207, seed: 0, dispersion: 0.0 }
 }
 fn default_sigma3() -> Real {
     1250.0
@@ -156,9 +150,6 @@ fn default_rate() -> Real {
 }
 fn default_max_strain() -> Real {
     0.15
-}
-fn default_contact_damping() -> Real {
-    0.2
 }
 fn default_tolerance() -> Real {
     0.01

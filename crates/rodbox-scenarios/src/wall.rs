@@ -187,7 +187,8 @@ pub struct WallTestSpec {
     pub theory: TheorySpec,
 }
 
-fn default_d() -> Real {
+/// Rod diameter of the paper (m); shared by the backfill scenarios.
+pub(crate) fn default_d() -> Real {
     0.006
 }
 fn default_columns() -> usize {
@@ -196,8 +197,9 @@ fn default_columns() -> usize {
 fn default_layers() -> usize {
     20
 }
-fn default_packing() -> BackfillPacking {
-    BackfillPacking::Random { porosity: 0.207, seed: 0, dispersion: 0.0 }
+/// The paper's random backfill at 20.7 %; shared by the backfill scenarios.
+pub(crate) fn default_packing() -> BackfillPacking {
+    BackfillPacking::Random { porosity: default_porosity(), seed: 0, dispersion: 0.0 }
 }
 fn default_active_speed() -> Real {
     0.001
@@ -211,7 +213,8 @@ fn default_active_ratio() -> Real {
 fn default_passive_ratio() -> Real {
     0.10
 }
-fn default_contact_damping() -> Real {
+/// Critical damping ratio of the contact dashpots; shared by the backfill scenarios.
+pub(crate) fn default_contact_damping() -> Real {
     0.2
 }
 fn default_bins() -> usize {
