@@ -753,15 +753,16 @@ pub fn certify(spec: &BiaxialSpec, full: &BiaxialResult, ctl: &Control) -> Resul
     let rel = |a: Real, b: Real| if a != 0.0 { (b - a).abs() / a.abs() } else { (b - a).abs() };
     let changes = [rel(full.phi_peak_deg, h.phi_peak_deg), rel(full.phi_residual_deg, h.phi_residual_deg)];
     let scatter = [rel(full.phi_peak_deg, t.phi_peak_deg), rel(full.phi_residual_deg, t.phi_residual_deg)];
-    let tol = 0.03;
+    let tol = crate::common::CERTIFY_TOLERANCE;
+    let (passed, within_scatter) = crate::common::certify_verdicts(&changes.map(Some), &scatter.map(Some));
     Ok(Certification {
         phi_peak_change: changes[0],
         phi_residual_change: changes[1],
         phi_peak_scatter: scatter[0],
         phi_residual_scatter: scatter[1],
         tolerance: tol,
-        passed: changes.iter().all(|&c| c <= tol),
-        within_scatter: changes.iter().zip(&scatter).all(|(c, s)| *c <= tol.max(2.0 * s)),
+        passed,
+        within_scatter,
         half_speed: Box::new(h),
         twin: Box::new(t),
     })

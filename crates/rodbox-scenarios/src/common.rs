@@ -136,3 +136,21 @@ pub fn mean(v: &[Real]) -> Real {
         v.iter().sum::<Real>() / v.len() as Real
     }
 }
+
+/// Tolerance of the half-speed certification (3 %).
+pub(crate) const CERTIFY_TOLERANCE: Real = 0.03;
+
+/// The two verdicts of a half-speed certification from the relative changes at half speed and
+/// the relative differences to a jittered twin (`None`: quantity not measured): `passed` when
+/// every change is within [`CERTIFY_TOLERANCE`]; `within_scatter` when every change is within
+/// max(tolerance, 2 × the twin's difference).
+pub(crate) fn certify_verdicts(changes: &[Option<Real>], scatter: &[Option<Real>]) -> (bool, bool) {
+    let tol = CERTIFY_TOLERANCE;
+    let passed = changes.iter().all(|c| c.is_none_or(|v| v <= tol));
+    let within_scatter = changes.iter().zip(scatter).all(|(c, s)| match (c, s) {
+        (Some(c), Some(s)) => *c <= tol.max(2.0 * s),
+        (Some(c), None) => *c <= tol,
+        _ => true,
+    });
+    (passed, within_scatter)
+}

@@ -861,7 +861,7 @@ pub fn certify(
         .zip(&h.tests)
         .map(|(a, b)| (b.peak_stress_kpa - a.peak_stress_kpa).abs() / a.peak_stress_kpa.abs())
         .fold(0.0, Real::max);
-    let tolerance = 0.03;
+    let tolerance = crate::common::CERTIFY_TOLERANCE;
     let passed = phi_change.is_none_or(|c| c <= tolerance) && max_peak_change <= tolerance;
     Ok(Certification { phi_change, max_peak_change, tolerance, passed, half_speed: Box::new(h) })
 }

@@ -953,13 +953,8 @@ pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Res
     };
     let changes = [rel(full.ka, h.ka), rel(full.kp_peak, h.kp_peak), rel(full.kp_residual, h.kp_residual)];
     let scatter = [rel(full.ka, t.ka), rel(full.kp_peak, t.kp_peak), rel(full.kp_residual, t.kp_residual)];
-    let tol = 0.03;
-    let passed = changes.iter().all(|c| c.is_none_or(|v| v <= tol));
-    let within_scatter = changes.iter().zip(&scatter).all(|(c, s)| match (c, s) {
-        (Some(c), Some(s)) => *c <= tol.max(2.0 * s),
-        (Some(c), None) => *c <= tol,
-        _ => true,
-    });
+    let tol = crate::common::CERTIFY_TOLERANCE;
+    let (passed, within_scatter) = crate::common::certify_verdicts(&changes, &scatter);
     Ok(Certification {
         ka_change: changes[0],
         kp_peak_change: changes[1],
@@ -1048,7 +1043,7 @@ pub fn certify_ensemble(
         _ => None,
     };
     let (ka, kp_peak, kp_residual) = (change(|r| r.ka), change(|r| r.kp_peak), change(|r| r.kp_residual));
-    let tol = 0.03;
+    let tol = crate::common::CERTIFY_TOLERANCE;
     let all = [&ka, &kp_peak, &kp_residual];
     let passed = !partial && all.iter().all(|e| e.as_ref().is_none_or(|e| e.ci95[0] >= -tol && e.ci95[1] <= tol));
     let rate_effect_detected = all.iter().any(|e| e.as_ref().is_some_and(|e| e.ci95[0] > 0.0 || e.ci95[1] < 0.0));
