@@ -60,10 +60,11 @@
 //! `mu·lateral_ratio·σ_n·2πr²` per rod, proportional to the normal stress. It is not part of the
 //! contact forces, so the shear stress measured on the upper half does not include what the plates
 //! carry (as in a lab rig whose load cell acts on the box halves only); the plates' share shows as
-//! `shear_stress_lower_kpa − shear_stress_kpa`. With PFC local damping α the lower half must push
-//! up to `1/(1 − α)` times the plates' friction to keep rods sliding (the engine's local damping
-//! acts on the contact force, which the end friction is not part of): measured 17.6 kPa at α = 0
-//! and 61 kPa at α = 0.7 for a 24.4 kPa cap (test `end_friction_is_carried_by_the_plates_and_bounded_by_the_cap`).
+//! `shear_stress_lower_kpa − shear_stress_kpa`. PFC local damping sees the end friction too (it
+//! damps the net force including the plates' pull), so a sliding rod needs the end friction and
+//! no more, at any α: measured 17.6 kPa at α = 0 and 17.7 kPa at α = 0.7 for a 24.4 kPa cap (test
+//! `end_friction_is_carried_by_the_plates_and_bounded_by_the_cap`; before that engine fix the lower
+//! half had to push 1/(1 − α) times harder, 61 kPa at α = 0.7).
 //!
 //! ## Damping
 //! PFC's local damping α = 0.7 throughout (`model.local_damping`, the paper used PFC2D and its

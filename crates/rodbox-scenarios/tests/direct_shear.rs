@@ -171,10 +171,10 @@ fn plate_share_kpa(r: &DirectShearResult) -> f64 {
 
 /// End friction on the side plates: off by default; when on, the plates carry part of the shear
 /// force (the lower half pushes harder than the upper half receives), never more than the sum of
-/// the rods' caps `mu·lateral_ratio·σ_n·2πr²` over W·t, and the pressure follows σ_n. With PFC
-/// local damping α the bound is `cap/(1 − α)`: the engine damps the contact force of a rod that
-/// slides steadily against the plates (the end friction is not part of the force local damping
-/// sees), so the lower half must push 1/(1 − α) times harder to keep it moving.
+/// the rods' caps `mu·lateral_ratio·σ_n·2πr²` over W·t, and the pressure follows σ_n. The bound
+/// holds with PFC local damping α = 0.7 too: local damping sees the plates' pull on a sliding rod,
+/// so the lower half pushes no harder than the end friction (before that engine fix it pushed
+/// 1/(1 − α) times harder).
 #[test]
 fn end_friction_is_carried_by_the_plates_and_bounded_by_the_cap() {
     use rodbox_scenarios::direct_shear::DsEndFriction;
