@@ -98,6 +98,10 @@ enum Cmd {
         /// Output folder.
         #[arg(long, default_value = "results/prove")]
         out: PathBuf,
+        /// Diagnose only this case of the proof (from 1; repeatable); the others are still generated,
+        /// so its draws and noise are the whole proof's.
+        #[arg(long = "case")]
+        cases: Vec<usize>,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -489,9 +493,10 @@ fn main() -> Result<()> {
             }
             println!("missing physics: {}; wrote {}", d.missing_physics, out.join("diagnosis.md").display());
         }
-        Cmd::Prove { quick, out, quiet } => {
-            let cfg =
+        Cmd::Prove { quick, out, cases, quiet } => {
+            let mut cfg =
                 if quick { rodbox_diagnose::ProveConfig::quick() } else { rodbox_diagnose::ProveConfig::default() };
+            cfg.only_cases = cases;
             let (ctl, pb) = progress_control(quiet, "prove");
             let rep = rodbox_diagnose::prove(&cfg, &ctl)?;
             if let Some(pb) = pb {
@@ -501,8 +506,8 @@ fn main() -> Result<()> {
             rodbox::output::write_atomic(&out.join("prove.md"), &rep.to_markdown())?;
             rodbox::output::write_atomic(&out.join("prove.json"), &serde_json::to_string_pretty(&rep)?)?;
             // each blind diagnosis in full (diagnosis.json/.md and the overlays), to see why a case failed
-            for (k, d) in rep.diagnoses.iter().enumerate() {
-                d.write(&out.join(format!("case_{}", k + 1)))?;
+            for (c, d) in rep.cases.iter().zip(&rep.diagnoses) {
+                d.write(&out.join(format!("case_{}", c.case)))?;
             }
             println!("{}", rep.to_markdown());
         }

@@ -45,7 +45,9 @@ pub enum Candidate {
     /// Hertz-type normal law (`NormalSpec::Hertz` with Mindlin tangential scaling): the magnitude
     /// is the reference contact force F_ref (N) at which the Hertz law has the scenario's kn as its
     /// secant stiffness (`overlap_ref = F_ref/kn`): stiffer than the linear law above F_ref,
-    /// softer below.
+    /// softer below. F_ref and a common stiffness scale s are one parameter for this law (its
+    /// modulus is (s·kn)^{3/2}/√F_ref, and the Mindlin tangential law scales alike), so this
+    /// candidate is fitted at s = 1, the scenario's kn that defines F_ref.
     HertzContact,
     /// Size dispersion of the rods: each diameter is `d·(1 − δ·u)`, u uniform in [0, 1) (seeded
     /// with the packing perturbation), positions kept (no new overlaps; consolidation closes the
@@ -154,6 +156,14 @@ pub struct Params {
     /// Size dispersion δ (diameters `d·(1 − δ·u)`); 0 = the packing as given.
     #[serde(default)]
     pub dispersion: f64,
+    /// Factor on the scenario's contact stiffnesses kn and ks (both; their ratio is kept): the
+    /// base calibration fits it (1 = Table 1).
+    #[serde(default = "one")]
+    pub stiffness_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl Params {
@@ -168,6 +178,7 @@ impl Params {
             end_friction: 0.0,
             hertz_f_ref: 0.0,
             dispersion: 0.0,
+            stiffness_scale: 1.0,
         }
     }
 
@@ -214,6 +225,19 @@ pub struct DiagnoseConfig {
     pub mu_extend: usize,
     /// Golden-section refinements of the best magnitude between its grid neighbours (default 3).
     pub refine_iters: usize,
+    /// Loss evaluations of the base calibration's joint (μ, stiffness) Nelder–Mead after the
+    /// golden section on μ (default 16; 0 = kn and ks stay the scenario's). kn and ks are scaled
+    /// together (ratio kept).
+    #[serde(default = "sixteen")]
+    pub stiffness_evals: usize,
+    /// How many of the best candidates (by fitted loss after the profile) get a joint Nelder–Mead
+    /// refinement of (ln magnitude, μ, ln stiffness scale) (default 2; 0 = none; Hertz without
+    /// the stiffness, see [`Candidate::HertzContact`]).
+    #[serde(default = "two")]
+    pub refine2d_top: usize,
+    /// Loss evaluations of each joint refinement (default 24; each runs the fitted curves once).
+    #[serde(default = "twenty_four")]
+    pub refine2d_evals: usize,
     /// Δχ² of the magnitude interval before the reduced-chi-square scaling (default 4: 2 sd,
     /// about 95 %).
     #[serde(default = "four")]
@@ -248,6 +272,9 @@ impl Default for DiagnoseConfig {
             mu_factors: vec![0.75, 0.95, 1.15],
             refine_iters: 3,
             mu_extend: 2,
+            stiffness_evals: 16,
+            refine2d_top: 2,
+            refine2d_evals: 24,
             interval_delta_chi2: 4.0,
             interval_seeds: 2,
             model_tolerance: 0.02,
@@ -260,6 +287,14 @@ impl Default for DiagnoseConfig {
 
 fn two() -> usize {
     2
+}
+
+fn twenty_four() -> usize {
+    24
+}
+
+fn sixteen() -> usize {
+    16
 }
 
 fn four() -> f64 {
@@ -356,6 +391,9 @@ pub struct CandidateResult {
     pub interval: [f64; 2],
     /// μ fitted jointly.
     pub mu: f64,
+    /// Stiffness scale (on the scenario's kn and ks) fitted jointly.
+    #[serde(default = "one")]
+    pub stiffness_scale: f64,
     /// Whether the best magnitude is at the edge of the plausible grid.
     pub at_grid_edge: bool,
     /// Fitted-set loss (sum of z²).
@@ -380,6 +418,10 @@ pub struct CandidateResult {
     /// realisation error in `interval` comes.
     #[serde(default)]
     pub interval_seed_estimates: Vec<f64>,
+    /// Whether the joint (magnitude, μ, stiffness) refinement moved the fit (see
+    /// `DiagnoseConfig::refine2d_top`).
+    #[serde(default)]
+    pub refined_2d: bool,
 }
 
 /// A candidate the data cannot tell apart from the best one.
@@ -392,6 +434,49 @@ pub struct Indistinguishable {
     /// Standard error of that difference under a 1-sd change of the data.
     pub se: f64,
     /// The test that would separate the two.
+    pub separating_test: String,
+}
+
+impl CandidateResult {
+    /// The acceptance rule: the held-out loss improves by more than 2 SE and the BIC agrees.
+    pub fn passes_acceptance(&self) -> bool {
+        self.heldout_improvement > 2.0 * self.heldout_se && self.heldout_improvement > 0.0 && self.bic[1] < self.bic[0]
+    }
+}
+
+/// The candidates (ranked, best first) as consistent with the data as an accepted best one: in
+/// its `indistinguishable_from` and passing [`CandidateResult::passes_acceptance`] themselves.
+/// Empty when the best is not accepted.
+pub fn also_consistent(ranked: &[CandidateResult]) -> Vec<AlsoConsistent> {
+    let Some(best) = ranked.first().filter(|b| b.accepted) else { return Vec::new() };
+    best.indistinguishable_from
+        .iter()
+        .filter_map(|o| {
+            let c = ranked.iter().find(|c| c.name == o.name)?;
+            c.passes_acceptance().then(|| AlsoConsistent {
+                name: c.name.clone(),
+                value: c.value,
+                unit: c.unit.clone(),
+                heldout_improvement: [c.heldout_improvement, c.heldout_se],
+                separating_test: o.separating_test.clone(),
+            })
+        })
+        .collect()
+}
+
+/// A candidate as consistent with the data as the named one (see
+/// [`Diagnosis::also_consistent_with`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AlsoConsistent {
+    /// The candidate.
+    pub name: String,
+    /// Its fitted magnitude and the parameter's unit.
+    pub value: f64,
+    /// Unit of `value`.
+    pub unit: String,
+    /// Its held-out gain and that gain's SE.
+    pub heldout_improvement: [f64; 2],
+    /// The test that would separate it from the named one.
     pub separating_test: String,
 }
 
@@ -463,6 +548,10 @@ pub struct Diagnosis {
     pub heldout: Vec<String>,
     /// Base calibration: μ and its interval.
     pub base_mu: FittedParameter,
+    /// Base calibration: every fitted parameter (μ, and kn, ks when the stiffness is fitted) with
+    /// its interval.
+    #[serde(default)]
+    pub base_fitted: Vec<FittedParameter>,
     /// Regions where the base model misses (|z| > 2), sizes in the recording's units.
     pub mismatch: Vec<Mismatch>,
     /// Residuals of the base model.
@@ -482,6 +571,12 @@ pub struct Diagnosis {
     /// One of `none`, `cohesion`, `rolling_resistance`, `wall_friction`, `end_friction`,
     /// `hertz_contact`, `size_dispersion`, `rate`.
     pub missing_physics: String,
+    /// Other candidates that the data cannot tell from `missing_physics` (total loss within 2 SE of
+    /// its, see [`CandidateResult::indistinguishable_from`]) and that pass the acceptance rule
+    /// themselves (held-out gain > 2 SE, BIC better): the verdict is then "one of these", and the
+    /// named one is only the one with the lower fitted loss. Empty when the verdict is unique.
+    #[serde(default)]
+    pub also_consistent_with: Vec<AlsoConsistent>,
     /// Parameters of the final model with intervals.
     pub fitted: Vec<FittedParameter>,
     /// Errors before and after.
@@ -548,7 +643,7 @@ pub fn perturbed_spec(
         s.model.dt = None;
     }
     let c = &mut s.model.material.contact;
-    let (kn, ks) = (c.kn(), c.ks());
+    let (kn, ks) = (c.kn() * p.stiffness_scale, c.ks() * p.stiffness_scale);
     c.set_kn_ks_mu(kn, ks, p.mu);
     c.cohesion =
         if p.cohesion_f0 > 0.0 { CohesionSpec::ConstantPull { f0: p.cohesion_f0 } } else { CohesionSpec::None };
@@ -703,6 +798,85 @@ where
             d = a + g * (b - a);
             fd = f(d)?;
             evals.push((d, fd));
+        }
+    }
+    Ok(evals)
+}
+
+/// The stiffness scale of the base calibration stays within exp(±this) (a factor 3 either way).
+const STIFFNESS_LN_RANGE: f64 = 1.1;
+
+/// Nelder–Mead minimisation of `f` from `x0`, with an initial simplex of `x0` and `x0` moved by
+/// `step[i]` along each axis i, for at most `max_evals` evaluations (reflection 1, expansion 2,
+/// contraction 1/2, shrink 1/2). Returns every evaluated (point, f); a NaN f is +∞ (a failed
+/// simulation is a worst point). Deterministic: the same f gives the same sequence.
+pub fn nelder_mead<F>(
+    x0: &[f64],
+    step: &[f64],
+    max_evals: usize,
+    mut f: F,
+) -> Result<Vec<(Vec<f64>, f64)>, DiagnoseError>
+where
+    F: FnMut(&[f64]) -> Result<f64, DiagnoseError>,
+{
+    let d = x0.len();
+    assert_eq!(step.len(), d, "one step per coordinate");
+    let mut evals: Vec<(Vec<f64>, f64)> = Vec::new();
+    let mut eval = |x: Vec<f64>, evals: &mut Vec<(Vec<f64>, f64)>| -> Result<f64, DiagnoseError> {
+        let v = f(&x)?;
+        let v = if v.is_nan() { f64::INFINITY } else { v };
+        evals.push((x, v));
+        Ok(v)
+    };
+    if max_evals < d + 1 {
+        return Ok(evals);
+    }
+    let mut s: Vec<(Vec<f64>, f64)> = Vec::with_capacity(d + 1);
+    for i in 0..=d {
+        let mut x = x0.to_vec();
+        if i > 0 {
+            x[i - 1] += step[i - 1];
+        }
+        let v = eval(x.clone(), &mut evals)?;
+        s.push((x, v));
+    }
+    let lerp = |a: &[f64], b: &[f64], t: f64| -> Vec<f64> { a.iter().zip(b).map(|(a, b)| a + t * (b - a)).collect() };
+    while evals.len() < max_evals {
+        s.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let c: Vec<f64> = (0..d).map(|k| s[..d].iter().map(|p| p.0[k]).sum::<f64>() / d as f64).collect();
+        let w = s[d].clone();
+        let xr = lerp(&c, &w.0, -1.0);
+        let fr = eval(xr.clone(), &mut evals)?;
+        if fr < s[0].1 {
+            if evals.len() < max_evals {
+                let xe = lerp(&c, &w.0, -2.0);
+                let fe = eval(xe.clone(), &mut evals)?;
+                s[d] = if fe < fr { (xe, fe) } else { (xr, fr) };
+            } else {
+                s[d] = (xr, fr);
+            }
+        } else if fr < s[d - 1].1 {
+            s[d] = (xr, fr);
+        } else {
+            if evals.len() >= max_evals {
+                break;
+            }
+            // contract toward the better of the reflected and the worst point
+            let xc = if fr < w.1 { lerp(&c, &xr, 0.5) } else { lerp(&c, &w.0, 0.5) };
+            let fc = eval(xc.clone(), &mut evals)?;
+            if fc < w.1.min(fr) {
+                s[d] = (xc, fc);
+            } else {
+                // shrink toward the best
+                for i in 1..=d {
+                    if evals.len() >= max_evals {
+                        break;
+                    }
+                    let x = lerp(&s[0].0, &s[i].0, 0.5);
+                    let v = eval(x.clone(), &mut evals)?;
+                    s[i] = (x, v);
+                }
+            }
         }
     }
     Ok(evals)
@@ -972,8 +1146,37 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let evals = golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| {
         Ok(loss_cases(&fit_idx, Params { mu, ..p0 })?.0)
     })?;
-    let (mu_b, _, mu_int) = best_and_interval(evals);
-    let pb = Params { mu: mu_b, ..p0 };
+    let (mu_g, _, mu_int) = best_and_interval(evals);
+    // Joint (μ, stiffness) calibration: Nelder–Mead in (μ, ln s) from the golden-section μ, kn and
+    // ks scaled together by s. Its interval on s is the range of the evaluated points whose loss is
+    // within the profile threshold (a lower bound of the profile interval: the points are few).
+    let mut stiffness_fit: Option<(f64, [f64; 2])> = None;
+    let mut mu_int = mu_int;
+    let pb = if cfg.stiffness_evals > 0 {
+        let clamp = |x: &[f64]| Params {
+            mu: x[0].clamp(cfg.mu_range[0], cfg.mu_range[1]),
+            stiffness_scale: x[1].clamp(-STIFFNESS_LN_RANGE, STIFFNESS_LN_RANGE).exp(),
+            ..p0
+        };
+        let ev = nelder_mead(&[mu_g, 0.0], &[0.1 * mu_g, 0.2], cfg.stiffness_evals.max(3), |x| {
+            Ok(loss_cases(&fit_idx, clamp(x))?.0)
+        })?;
+        let (xb, lb) = ev.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|e| (e.0.clone(), e.1)).expect("evaluations");
+        let nfit0 = fit_idx.len() * NF;
+        let thr = lb + cfg.interval_delta_chi2 * (lb / nfit0.saturating_sub(2).max(1) as f64).max(1.0);
+        let inside: Vec<Params> = ev.iter().filter(|e| e.1 <= thr).map(|e| clamp(&e.0)).collect();
+        let pbest = clamp(&xb);
+        let range = |g: fn(&Params) -> f64| {
+            let v = g(&pbest);
+            [inside.iter().map(g).fold(v, f64::min), inside.iter().map(g).fold(v, f64::max)]
+        };
+        stiffness_fit = Some((pbest.stiffness_scale, range(|p| p.stiffness_scale)));
+        mu_int = range(|p| p.mu);
+        pbest
+    } else {
+        Params { mu: mu_g, ..p0 }
+    };
+    let mu_b = pb.mu;
     let all: Vec<usize> = (0..n).collect();
     let (_, zb_all, base_curves) = loss_cases(&all, pb)?;
     let nfit: usize = fit_idx.iter().map(|&c| count_of(&zb_all[c])).sum();
@@ -982,10 +1185,64 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let lb_ho = loss_of(&zb_all[holdout]);
     // 3. Candidates: grid of magnitude × μ factor, then refine the magnitude.
     ctl.report(2.0 / total_steps, "candidates");
-    // (result, parameters, candidate, z of every curve, μ profile nodes (ln magnitude, μ))
-    type Fit = (CandidateResult, Params, Candidate, Vec<[f64; NF]>, Vec<(f64, f64)>);
+    // (result, parameters, candidate, z of every curve, μ profile nodes (ln magnitude, μ), profile
+    // (magnitude, loss))
+    type Fit = (CandidateResult, Params, Candidate, Vec<[f64; NF]>, Vec<(f64, f64)>, Vec<(f64, f64)>);
+    // The result of a candidate at its fitted point `pc`, with the profile `prof` (magnitude,
+    // loss) for its interval and the μ profile `mu_at` (ln magnitude, μ) for the refits.
+    let dof = nfit.saturating_sub(2).max(1) as f64;
+    let score =
+        |cand: Candidate, pc: Params, prof: Vec<(f64, f64)>, mu_at: Vec<(f64, f64)>| -> Result<Fit, DiagnoseError> {
+            let grid = cand.default_grid();
+            let (_, _, interval) = profile_interval(prof.clone(), dof, cfg.interval_delta_chi2);
+            let mbest = cand.magnitude(&pc);
+            let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
+            let (lho, zho, _) = loss_cases(&[holdout], pc)?;
+            // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
+            // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
+            let pairs: Vec<(f64, f64)> = zb_all[holdout]
+                .iter()
+                .zip(&zho[0])
+                .filter(|(a, b)| a.is_finite() && b.is_finite())
+                .map(|(a, b)| (*a, *b))
+                .collect();
+            let md: f64 = pairs.iter().map(|(a, b)| a * a - b * b).sum();
+            let se = 2.0 * pairs.iter().map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+            let ln_n = (nfit.max(1) as f64).ln();
+            let bic = [lb_fit + ln_n, lfit + 2.0 * ln_n];
+            let (pname, unit) = cand.parameter();
+            Ok((
+                CandidateResult {
+                    name: cand.name().into(),
+                    parameter: pname.into(),
+                    unit: unit.into(),
+                    value: mbest,
+                    interval,
+                    mu: pc.mu,
+                    stiffness_scale: pc.stiffness_scale,
+                    at_grid_edge: (mbest - grid[0]).abs() < 1e-12 || (mbest - grid[grid.len() - 1]).abs() < 1e-12,
+                    fitted_loss: lfit,
+                    heldout_loss: lho,
+                    heldout_improvement: md,
+                    heldout_se: se,
+                    bic,
+                    accepted: false,
+                    indistinguishable_from: Vec::new(),
+                    interval_profile: interval,
+                    interval_seed_estimates: Vec::new(),
+                    refined_2d: false,
+                },
+                pc,
+                cand,
+                zfit_c.into_iter().chain(zho).collect::<Vec<[f64; NF]>>(),
+                mu_at,
+                prof,
+            ))
+        };
     let mut results: Vec<Fit> = Vec::new();
     for &cand in &cfg.candidates {
+        // the Hertz law's F_ref is defined by the scenario's kn (see `Candidate::HertzContact`)
+        let pb = if cand == Candidate::HertzContact { Params { stiffness_scale: 1.0, ..pb } } else { pb };
         let grid = cand.default_grid();
         let pts: Vec<Params> = grid
             .iter()
@@ -1068,55 +1325,59 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 prof.push((x.exp(), l));
             }
         }
-        let dof = nfit.saturating_sub(2).max(1) as f64;
-        let (mbest, _, interval) = profile_interval(prof, dof, cfg.interval_delta_chi2);
+        let (mbest, _, _) = profile_interval(prof.clone(), dof, cfg.interval_delta_chi2);
         let pc = Params { mu: mu_of(mbest), ..pb }.with(cand, mbest);
-        let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
-        let (lho, zho, _) = loss_cases(&[holdout], pc)?;
-        // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
-        // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
-        let pairs: Vec<(f64, f64)> = zb_all[holdout]
-            .iter()
-            .zip(&zho[0])
-            .filter(|(a, b)| a.is_finite() && b.is_finite())
-            .map(|(a, b)| (*a, *b))
-            .collect();
-        let md: f64 = pairs.iter().map(|(a, b)| a * a - b * b).sum();
-        let se = 2.0 * pairs.iter().map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-        let ln_n = (nfit.max(1) as f64).ln();
-        let bic = [lb_fit + ln_n, lfit + 2.0 * ln_n];
-        let (pname, unit) = cand.parameter();
-        results.push((
-            CandidateResult {
-                name: cand.name().into(),
-                parameter: pname.into(),
-                unit: unit.into(),
-                value: mbest,
-                interval,
-                mu: pc.mu,
-                at_grid_edge: (mbest - grid[0]).abs() < 1e-12 || (mbest - grid[grid.len() - 1]).abs() < 1e-12,
-                fitted_loss: lfit,
-                heldout_loss: lho,
-                heldout_improvement: md,
-                heldout_se: se,
-                bic,
-                accepted: false,
-                indistinguishable_from: Vec::new(),
-                interval_profile: interval,
-                interval_seed_estimates: Vec::new(),
-            },
-            pc,
-            cand,
-            zfit_c.into_iter().chain(zho).collect::<Vec<[f64; NF]>>(),
-            mu_at.clone(),
-        ));
+        results.push(score(cand, pc, prof, mu_at)?);
+    }
+    results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
+    // 3b. Joint refinement of the best `refine2d_top` candidates: Nelder–Mead in (ln magnitude, μ,
+    // ln stiffness scale) from the profile's best point (Hertz: without the stiffness). The
+    // profile's μ at a magnitude is a parabola through a few μ factors, which can sit well off the
+    // joint optimum where the loss is not a parabola in μ (v3's full proof: end friction 0.2 at
+    // μ 0.317, loss 149, where the truth 0.179 at μ 0.382 fits within the noise), and the base
+    // calibration's stiffness may have absorbed part of the effect. Each evaluated point bounds the
+    // profile at its magnitude from above, so the points join the profile of the interval.
+    for k in 0..cfg.refine2d_top.min(results.len()) {
+        let (r, p, cand) = (&results[k].0, results[k].1, results[k].2);
+        let grid = cand.default_grid();
+        let (g0, g1) = (grid[0], grid[grid.len() - 1]);
+        let with_s = cfg.stiffness_evals > 0 && cand != Candidate::HertzContact;
+        let at = |x: &[f64]| {
+            let mut q =
+                Params { mu: x[1].clamp(cfg.mu_range[0], cfg.mu_range[1]), ..p }.with(cand, x[0].exp().clamp(g0, g1));
+            if with_s {
+                q.stiffness_scale = x[2].clamp(-STIFFNESS_LN_RANGE, STIFFNESS_LN_RANGE).exp();
+            }
+            q
+        };
+        let (x0, step) = if with_s {
+            (vec![r.value.ln(), p.mu, p.stiffness_scale.ln()], vec![0.35, 0.1 * p.mu, 0.15])
+        } else {
+            (vec![r.value.ln(), p.mu], vec![0.35, 0.1 * p.mu])
+        };
+        let evals = nelder_mead(&x0, &step, cfg.refine2d_evals, |x| Ok(loss_cases(&fit_idx, at(x))?.0))?;
+        let Some((xb, lb)) = evals.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map(|e| (e.0.clone(), e.1)) else {
+            continue;
+        };
+        if lb < r.fitted_loss {
+            let pc = at(&xb);
+            let mb = cand.magnitude(&pc);
+            let mut prof = results[k].5.clone();
+            prof.extend(evals.iter().map(|(x, l)| (cand.magnitude(&at(x)), *l)));
+            // the μ that goes with a magnitude near the refined point: the profile's, shifted by
+            // what the refinement moved it at the best magnitude
+            let shift = pc.mu - interp(&results[k].4, mb.ln());
+            let mu_at: Vec<(f64, f64)> = results[k].4.iter().map(|&(x, m)| (x, m + shift)).collect();
+            results[k] = score(cand, pc, prof, mu_at)?;
+            results[k].0.refined_2d = true;
+        }
     }
     results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
     // Candidates the data cannot tell apart from the best: the difference of their total losses
     // (fitted + held out) is within 2 SE of the noise, SE = 2·sqrt(Σ (z_best − z_other)²).
-    if let Some(((best, _, cb, zb, _), rest)) = results.split_first_mut() {
+    if let Some(((best, _, cb, zb, _, _), rest)) = results.split_first_mut() {
         let lb: f64 = zb.iter().map(loss_of).sum();
-        for (r, _, c, z, _) in rest.iter() {
+        for (r, _, c, z, _, _) in rest.iter() {
             let lo: f64 = z.iter().map(loss_of).sum();
             let se = 2.0
                 * zb.iter()
@@ -1136,13 +1397,34 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         }
     }
     type Ranked = (CandidateResult, Params, Candidate, Vec<(f64, f64)>);
-    let mut results: Vec<Ranked> = results.into_iter().map(|(r, p, c, _, m)| (r, p, c, m)).collect();
+    let mut results: Vec<Ranked> = results.into_iter().map(|(r, p, c, _, m, _)| (r, p, c, m)).collect();
     let mut missing = "none".to_string();
     let mut pfinal = pb;
+    let (kn0, ks0) = (cfg.scenario.model.material.contact.kn(), cfg.scenario.model.material.contact.ks());
+    let stiffness_params = |sc: f64, iv: [f64; 2]| {
+        vec![
+            FittedParameter {
+                name: "kn".into(),
+                value: kn0 * sc,
+                interval: [kn0 * iv[0], kn0 * iv[1]],
+                unit: "N/m".into(),
+            },
+            FittedParameter {
+                name: "ks".into(),
+                value: ks0 * sc,
+                interval: [ks0 * iv[0], ks0 * iv[1]],
+                unit: "N/m".into(),
+            },
+        ]
+    };
+    let nan2 = [f64::NAN, f64::NAN];
     let mut fitted = vec![FittedParameter { name: "mu".into(), value: mu_b, interval: mu_int, unit: "-".into() }];
+    if let Some((sc, iv)) = stiffness_fit {
+        fitted.extend(stiffness_params(sc, iv));
+    }
+    let base_fitted = fitted.clone();
     if let Some((r, p, cand, mu_at)) = results.first_mut() {
-        let pass = r.heldout_improvement > 2.0 * r.heldout_se && r.heldout_improvement > 0.0 && r.bic[1] < r.bic[0];
-        if pass {
+        if r.passes_acceptance() {
             // Realisation error of the fit: refit the magnitude on `interval_seeds` other packing
             // seeds (μ from this fit's profile at each magnitude) over the best magnitude, its grid
             // neighbours and the log-midpoints between them; the spread of those fits widens the
@@ -1162,7 +1444,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 }
                 mags.sort_by(|a, b| a.total_cmp(b));
                 let pts: Vec<Params> =
-                    mags.iter().map(|&m| Params { mu: interp(mu_at, m.ln()), ..pb }.with(*cand, m)).collect();
+                    mags.iter().map(|&m| Params { mu: interp(mu_at, m.ln()), ..*p }.with(*cand, m)).collect();
                 let mut estimates = Vec::new();
                 for k in 1..=cfg.interval_seeds as u64 {
                     let seed = cfg.seed + 1000 * k;
@@ -1190,17 +1472,20 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             r.accepted = true;
             missing = r.name.clone();
             pfinal = *p;
-            fitted = vec![
-                FittedParameter { name: "mu".into(), value: p.mu, interval: [f64::NAN, f64::NAN], unit: "-".into() },
-                FittedParameter {
-                    name: r.parameter.clone(),
-                    value: r.value,
-                    interval: r.interval,
-                    unit: r.unit.clone(),
-                },
-            ];
+            fitted = vec![FittedParameter { name: "mu".into(), value: p.mu, interval: nan2, unit: "-".into() }];
+            if stiffness_fit.is_some() {
+                fitted.extend(stiffness_params(p.stiffness_scale, nan2));
+            }
+            fitted.push(FittedParameter {
+                name: r.parameter.clone(),
+                value: r.value,
+                interval: r.interval,
+                unit: r.unit.clone(),
+            });
         }
     }
+    let cands: Vec<CandidateResult> = results.iter().map(|r| r.0.clone()).collect();
+    let also_consistent_with = also_consistent(&cands);
     // 4. Rate check.
     ctl.report(3.0 / total_steps, "rate check");
     let mut rate = None;
@@ -1337,6 +1622,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         normal_stresses_kpa: sig,
         heldout: vec![cases[holdout].recording.name.clone()],
         base_mu: FittedParameter { name: "mu".into(), value: mu_b, interval: mu_int, unit: "-".into() },
+        base_fitted,
         mismatch,
         residuals_before,
         residuals_after,
@@ -1346,6 +1632,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         intercept_kpa: [c_rec, c_sim],
         rig_notes,
         missing_physics: missing,
+        also_consistent_with,
         fitted,
         errors,
         simulations: eng.count.load(Ordering::Relaxed),

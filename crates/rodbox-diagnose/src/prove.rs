@@ -92,6 +92,10 @@ pub struct ProveConfig {
     pub gen_seed: u64,
     /// Time-step safety factor of the generator (the diagnosis uses the scenario's).
     pub gen_dt_safety: f64,
+    /// Cases to diagnose, numbered from 1 (empty: all). The others are still generated, so the
+    /// draws and the noise of the chosen ones are those of the whole proof (rerun one case of it).
+    #[serde(default)]
+    pub only_cases: Vec<usize>,
 }
 
 /// The full proof (`rodbox prove`, `just prove`), sized to run in 30–50 min on 2 shared cores
@@ -130,6 +134,7 @@ impl Default for ProveConfig {
             seed: 7,
             gen_seed: 1000,
             gen_dt_safety: 0.4,
+            only_cases: Vec::new(),
         }
     }
 }
@@ -137,6 +142,9 @@ impl Default for ProveConfig {
 /// One case of the proof.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProveCase {
+    /// Case number in the proof (from 1).
+    #[serde(default)]
+    pub case: usize,
     /// Hidden effect.
     pub truth: String,
     /// Its magnitude (None for a null case).
@@ -154,6 +162,10 @@ pub struct ProveCase {
     /// Candidates the diagnosis reported as indistinguishable from its best one.
     #[serde(default)]
     pub indistinguishable_from: Vec<String>,
+    /// The verdict as a set: the named effect and those equally consistent with the data
+    /// ([`crate::Diagnosis::also_consistent_with`]).
+    #[serde(default)]
+    pub consistent_set: Vec<String>,
 }
 
 /// The proof's report.
@@ -165,8 +177,12 @@ pub struct ProveReport {
     pub labels: Vec<String>,
     /// Confusion matrix counts.
     pub confusion: Vec<Vec<usize>>,
-    /// Fraction of cases named right.
+    /// Fraction of cases named right (`named` is the truth).
     pub accuracy: f64,
+    /// Fraction of cases whose verdict set (`consistent_set`) contains the truth, and the mean size
+    /// of those sets: a set of two that contains the truth is an honest "one of these", not a hit.
+    #[serde(default)]
+    pub set_accuracy: [f64; 2],
     /// Wall time (s).
     pub wall_s: f64,
     /// The diagnoses, in case order (not serialised; for reports).
@@ -207,6 +223,9 @@ impl ProveConfig {
         cfg.diagnose.golden_iters = 4;
         cfg.diagnose.mu_factors = vec![0.8, 1.25];
         cfg.diagnose.refine_iters = 0;
+        cfg.diagnose.refine2d_top = 1;
+        cfg.diagnose.refine2d_evals = 8;
+        cfg.diagnose.stiffness_evals = 6;
         cfg.diagnose.mu_extend = 0;
         cfg.diagnose.rate_check = false;
         cfg.normal_stresses_kpa = vec![27.24, 108.96];
@@ -219,6 +238,12 @@ impl ProveConfig {
 /// Runs the proof.
 pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseError> {
     let t0 = Instant::now();
+    if let Some(&bad) = cfg.only_cases.iter().find(|&&c| c == 0 || c > cfg.cases.len()) {
+        return Err(DiagnoseError::Input(format!(
+            "only_cases: case {bad} does not exist (allowed 1..={})",
+            cfg.cases.len()
+        )));
+    }
     let mut rng = Pcg64::seed_from_u64(cfg.seed);
     let scen = &cfg.diagnose.scenario;
     let (disks, width, split) = scen.geometry()?;
@@ -271,6 +296,9 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
                 parse_recording(&to_csv(&noisy), &name, None, &[]).map_err(|e| DiagnoseError::Input(e.to_string()))?;
             inputs.push(CaseInput { recording: rec, packing: None });
         }
+        if !cfg.only_cases.is_empty() && !cfg.only_cases.contains(&(k + 1)) {
+            continue;
+        }
         ctl.report(k as f64 / cfg.cases.len() as f64, &format!("prove case {}", k + 1));
         let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
         let named = d.missing_physics.clone();
@@ -283,6 +311,7 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
         let ci = labels.iter().position(|l| *l == named).unwrap_or(0);
         confusion[ri][ci] += 1;
         cases.push(ProveCase {
+            case: k + 1,
             truth: hidden.name().into(),
             true_value: truth,
             named,
@@ -295,12 +324,18 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
                 .first()
                 .map(|c| c.indistinguishable_from.iter().map(|o| o.name.clone()).collect())
                 .unwrap_or_default(),
+            consistent_set: std::iter::once(d.missing_physics.clone())
+                .chain(d.also_consistent_with.iter().map(|a| a.name.clone()))
+                .collect(),
         });
         diagnoses.push(d);
     }
     let right = cases.iter().filter(|c| c.truth == c.named).count();
+    let in_set = cases.iter().filter(|c| c.consistent_set.contains(&c.truth)).count();
+    let set_size = cases.iter().map(|c| c.consistent_set.len()).sum::<usize>() as f64 / cases.len().max(1) as f64;
     ctl.report(1.0, "done");
     Ok(ProveReport {
+        set_accuracy: [in_set as f64 / cases.len().max(1) as f64, set_size],
         accuracy: right as f64 / cases.len().max(1) as f64,
         cases,
         labels,
@@ -313,16 +348,16 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
 impl ProveReport {
     /// Markdown: confusion matrix and recovered-vs-true table.
     pub fn to_markdown(&self) -> String {
-        let mut s = format!("# rodbox prove\n\n{} cases, accuracy {:.0} %, {:.0} s.\n\n## Confusion matrix (rows: truth, columns: named)\n\n| truth \\ named | {} |\n|---|{}\n", self.cases.len(), 100.0 * self.accuracy, self.wall_s, self.labels.join(" | "), "---|".repeat(self.labels.len()));
+        let mut s = format!("# rodbox prove\n\n{} cases, accuracy {:.0} % (named effect right), {:.0} s; the truth is in the verdict set (named + equally consistent) in {:.0} % of the cases, mean set size {:.2}.\n\n## Confusion matrix (rows: truth, columns: named)\n\n| truth \\ named | {} |\n|---|{}\n", self.cases.len(), 100.0 * self.accuracy, self.wall_s, 100.0 * self.set_accuracy[0], self.set_accuracy[1], self.labels.join(" | "), "---|".repeat(self.labels.len()));
         for (l, row) in self.labels.iter().zip(&self.confusion) {
             let cells: Vec<String> = row.iter().map(|c| c.to_string()).collect();
             s.push_str(&format!("| {l} | {} |\n", cells.join(" | ")));
         }
-        s.push_str("\n## Recovered vs true\n\n| truth | true value | named | recovered | interval | within | held-out loss before → after | best candidate indistinguishable from |\n|---|---|---|---|---|---|---|---|\n");
+        s.push_str("\n## Recovered vs true\n\n| truth | true value | named | recovered | interval | within | held-out loss before → after | best candidate indistinguishable from | equally consistent (verdict set) |\n|---|---|---|---|---|---|---|---|---|\n");
         let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_else(|| "—".into());
         for c in &self.cases {
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {:.1} → {:.1} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {:.1} → {:.1} | {} | {} |\n",
                 c.truth,
                 f(c.true_value),
                 c.named,
@@ -335,7 +370,8 @@ impl ProveReport {
                     "—".to_string()
                 } else {
                     c.indistinguishable_from.join(", ")
-                }
+                },
+                if c.consistent_set.len() > 1 { c.consistent_set[1..].join(", ") } else { "—".to_string() }
             ));
         }
         s

@@ -31,6 +31,20 @@ impl Diagnosis {
     pub fn to_markdown(&self) -> String {
         let mut s = String::from("# rodbox diagnosis\n\n");
         let _ = writeln!(s, "**missing physics: `{}`**\n", self.missing_physics);
+        for a in &self.also_consistent_with {
+            let _ = writeln!(
+                s,
+                "**Equally consistent: `{}`** ({:.4} {}; held-out gain {:.1} ± {:.1}): the data cannot tell it from `{}`, \
+                 which is named only for its lower fitted loss. To separate them: {}.\n",
+                a.name,
+                a.value,
+                a.unit,
+                a.heldout_improvement[0],
+                a.heldout_improvement[1],
+                self.missing_physics,
+                a.separating_test
+            );
+        }
         let _ = writeln!(
             s,
             "Recordings: {} (held out: {}). {} simulations, {:.0} s.\n",
@@ -39,11 +53,34 @@ impl Diagnosis {
             self.simulations,
             self.wall_s
         );
-        let _ = writeln!(
-            s,
-            "Base calibration: μ = {:.3} (loss < min + 1 over [{:.3}, {:.3}]).\n",
-            self.base_mu.value, self.base_mu.interval[0], self.base_mu.interval[1]
-        );
+        if self.base_fitted.len() > 1 {
+            let parts: Vec<String> = self
+                .base_fitted
+                .iter()
+                .map(|p| {
+                    if p.unit == "-" {
+                        format!("{} = {:.4} [{:.4}, {:.4}]", p.name, p.value, p.interval[0], p.interval[1])
+                    } else {
+                        format!(
+                            "{} = {:.4e} {} [{:.4e}, {:.4e}]",
+                            p.name, p.value, p.unit, p.interval[0], p.interval[1]
+                        )
+                    }
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "Base calibration (golden section on μ, then Nelder–Mead on μ and a common kn/ks scale; ranges: the \
+                 evaluated points within the profile threshold): {}.\n",
+                parts.join(", ")
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                "Base calibration: μ = {:.3} (loss < min + 1 over [{:.3}, {:.3}]).\n",
+                self.base_mu.value, self.base_mu.interval[0], self.base_mu.interval[1]
+            );
+        }
         s.push_str("## Final parameters\n\n| parameter | value | interval | unit |\n|---|---|---|---|\n");
         for p in &self.fitted {
             let iv = if p.interval.iter().all(|v| v.is_finite()) {
@@ -71,11 +108,11 @@ impl Diagnosis {
                 .collect();
             let _ = writeln!(s, "* **{}**, {}: {}", m.region, m.trend, parts.join("; "));
         }
-        s.push_str("\n## Candidates (ranked by fitted-set loss)\n\n| candidate | value | interval | μ | fitted loss | held-out loss | held-out gain ± se | BIC base → cand | accepted |\n|---|---|---|---|---|---|---|---|---|\n");
+        s.push_str("\n## Candidates (ranked by fitted-set loss)\n\n| candidate | value | interval | μ | kn/ks scale | fitted loss | held-out loss | held-out gain ± se | BIC base → cand | accepted |\n|---|---|---|---|---|---|---|---|---|---|\n");
         for c in &self.candidates {
             let _ = writeln!(
                 s,
-                "| {} ({}) | {:.4}{} | [{:.4}, {:.4}] | {:.3} | {:.1} | {:.1} | {:.2} ± {:.2} | {:.1} → {:.1} | {} |",
+                "| {} ({}) | {:.4}{} | [{:.4}, {:.4}] | {:.3} | {:.3} | {:.1} | {:.1} | {:.2} ± {:.2} | {:.1} → {:.1} | {} |",
                 c.name,
                 c.parameter,
                 c.value,
@@ -83,6 +120,7 @@ impl Diagnosis {
                 c.interval[0],
                 c.interval[1],
                 c.mu,
+                c.stiffness_scale,
                 c.fitted_loss,
                 c.heldout_loss,
                 c.heldout_improvement,
@@ -91,6 +129,9 @@ impl Diagnosis {
                 c.bic[1],
                 if c.accepted { "yes" } else { "no" }
             );
+        }
+        for nm in &self.not_modelled {
+            let _ = writeln!(s, "| {} | — | — | — | — | — | — | — | — | {} |", nm.name, nm.reason);
         }
         for c in &self.candidates {
             for o in &c.indistinguishable_from {
@@ -105,9 +146,6 @@ impl Diagnosis {
                     o.separating_test
                 );
             }
-        }
-        for nm in &self.not_modelled {
-            let _ = writeln!(s, "| {} | — | — | — | — | — | — | — | {} |", nm.name, nm.reason);
         }
         if let Some(r) = &self.rate {
             let _ = writeln!(

@@ -419,3 +419,137 @@ fn hertz_heldout_probe() {
         println!("{label:42}: {}", v.join(" "));
     }
 }
+
+/// Probe (not a check): the full proof's end-friction case 4 (μ_end·λ = 0.179 at μ 0.3819) at the
+/// three normal stresses: features of the truth, of the fitted end friction (0.2, μ 0.317) and of
+/// the fitted rolling resistance (0.118, μ 0.300) that the diagnosis preferred.
+#[test]
+#[ignore = "probe"]
+fn end_friction_probe() {
+    let s = ProveConfig::default().diagnose.scenario;
+    let (disks, w, split) = s.geometry().unwrap();
+    let rig = Rig { width: w, split, shear_mm: 3.0 };
+    type Run<'a> = (&'a str, f64, Option<(Candidate, f64)>, Option<f64>);
+    let runs: [Run; 6] = [
+        ("base mu 0.3819", 0.3819, None, None),
+        ("end 0.179 truth (gen dt 0.4)", 0.3819, Some((Candidate::EndFriction, 0.179)), Some(0.4)),
+        ("end 0.179 truth", 0.3819, Some((Candidate::EndFriction, 0.179)), None),
+        ("end 0.2 mu 0.317 fitted", 0.3169, Some((Candidate::EndFriction, 0.2)), None),
+        ("end 0.2 mu 0.3819", 0.3819, Some((Candidate::EndFriction, 0.2)), None),
+        ("rolling 0.118 mu 0.300 fitted", 0.2996, Some((Candidate::RollingResistance, 0.1178)), None),
+    ];
+    for sigma in [27.24, 108.96, 217.93] {
+        for (label, mu, c, dt) in runs {
+            let p = Params::base(mu, 0.0);
+            let p = if let Some((c, m)) = c { p.with(c, m) } else { p };
+            let spec = perturbed_spec(&s, &disks, rig, sigma, &p, 1, 1e-4, dt);
+            let c = run_curve(&spec, &Control::default()).unwrap();
+            let f = features(&c.u_mm, &c.tau_kpa, &c.v_mm);
+            let v: Vec<String> = f.values.iter().map(|x| format!("{x:8.3}")).collect();
+            println!("{sigma:7.2} {label:32}: {}", v.join(" "));
+        }
+    }
+}
+
+/// The joint (μ, magnitude) refinement: Nelder–Mead on a narrow, tilted valley (the shape of a
+/// compensating μ–magnitude pair) against a brute-force grid oracle, within its budget,
+/// deterministic, and not misled by a failed (+∞) region.
+#[test]
+fn nelder_mead_finds_a_tilted_valley_like_the_grid_oracle() {
+    use rodbox_diagnose::diagnose::nelder_mead;
+    // minimum at (0.3, 0.38); the valley runs along x − 4 (y − 0.38) = 0.3
+    let f = |x: &[f64]| {
+        if x[0] > 1.5 {
+            return f64::INFINITY;
+        }
+        let u = x[0] - 0.3 - 4.0 * (x[1] - 0.38);
+        let v = x[1] - 0.38 + 0.05 * (x[0] - 0.3);
+        5.0 + 50.0 * u * u + 4000.0 * v * v
+    };
+    // oracle: a 401 × 401 grid
+    let mut best = ([0.0, 0.0], f64::INFINITY);
+    for i in 0..=400 {
+        for j in 0..=400 {
+            let x = [-1.0 + 3.0 * i as f64 / 400.0, 0.1 + 0.6 * j as f64 / 400.0];
+            let v = f(&x);
+            if v < best.1 {
+                best = (x, v);
+            }
+        }
+    }
+    let start = [0.2f64.ln() + 1.0, 0.317];
+    let run = || nelder_mead(&start, &[0.35, 0.0317], 60, |x| Ok(f(x))).unwrap();
+    let ev = run();
+    assert!(ev.len() <= 60, "budget: {} evaluations", ev.len());
+    assert_eq!(ev, run(), "not deterministic");
+    let nm = ev.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    assert!(nm.1 < best.1 + 0.5, "Nelder-Mead {nm:?} vs grid oracle {best:?}");
+    assert!((nm.0[0] - best.0[0]).abs() < 0.1 && (nm.0[1] - best.0[1]).abs() < 0.02, "{nm:?} vs {best:?}");
+    // from the start the loss is far above the minimum: the refinement must gain most of it
+    assert!(f(&start) - nm.1 > 0.95 * (f(&start) - best.1));
+    // with too small a budget it does not get there: the check above can fail
+    let short = nelder_mead(&start, &[0.35, 0.0317], 6, |x| Ok(f(x))).unwrap();
+    let s6 = short.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+    assert!(s6 > best.1 + 0.5, "6 evaluations already at {s6}");
+    // three coordinates (magnitude, μ, stiffness scale): a separable bowl with one tilted pair
+    let g = |x: &[f64]| {
+        let u = x[0] - 4.0 * (x[1] - 0.38) - 0.3;
+        u * u + 100.0 * (x[1] - 0.38).powi(2) + 30.0 * (x[2] + 0.1).powi(2)
+    };
+    let ev = nelder_mead(&[0.0, 0.3, 0.2], &[0.35, 0.03, 0.15], 120, |x| Ok(g(x))).unwrap();
+    let nm = ev.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+    assert!(nm.1 < 1e-3, "3-D Nelder-Mead ended at {nm:?}");
+    assert!((nm.0[2] + 0.1).abs() < 0.01 && (nm.0[1] - 0.38).abs() < 0.01, "{nm:?}");
+}
+
+/// The verdict set: an indistinguishable candidate joins it only if it passes the acceptance rule
+/// itself, and only when the best was accepted.
+#[test]
+fn equally_consistent_candidates_join_the_verdict_only_if_they_pass() {
+    use rodbox_diagnose::diagnose::{also_consistent, CandidateResult, Indistinguishable};
+    let cand = |name: &str, gain: f64, se: f64, bic: [f64; 2]| CandidateResult {
+        name: name.into(),
+        parameter: "m".into(),
+        unit: "-".into(),
+        value: 0.1,
+        interval: [0.05, 0.2],
+        mu: 0.38,
+        stiffness_scale: 1.0,
+        at_grid_edge: false,
+        fitted_loss: 100.0,
+        heldout_loss: 50.0,
+        heldout_improvement: gain,
+        heldout_se: se,
+        bic,
+        accepted: false,
+        indistinguishable_from: Vec::new(),
+        interval_profile: [0.05, 0.2],
+        interval_seed_estimates: Vec::new(),
+        refined_2d: false,
+    };
+    let ind = |name: &str| Indistinguishable {
+        name: name.into(),
+        loss_difference: 3.0,
+        se: 10.0,
+        separating_test: "another side-plate pressure".into(),
+    };
+    let mut best = cand("rolling_resistance", 168.0, 27.0, [300.0, 130.0]);
+    best.accepted = true;
+    best.indistinguishable_from = vec![ind("end_friction"), ind("cohesion")];
+    let ranked = vec![
+        best.clone(),
+        cand("end_friction", 171.0, 26.0, [300.0, 150.0]),
+        // indistinguishable in total loss but its held-out gain is within the noise
+        cand("cohesion", 30.0, 29.0, [300.0, 190.0]),
+        // passes the rule but is distinguishable: not in the set
+        cand("hertz_contact", 100.0, 20.0, [300.0, 250.0]),
+    ];
+    let set = also_consistent(&ranked);
+    assert_eq!(set.len(), 1, "{set:?}");
+    assert_eq!(set[0].name, "end_friction");
+    assert_eq!(set[0].separating_test, "another side-plate pressure");
+    // the best not accepted: no verdict, no set
+    let mut r2 = ranked.clone();
+    r2[0].accepted = false;
+    assert!(also_consistent(&r2).is_empty());
+}
