@@ -44,6 +44,12 @@
 //!    peak position that stays wrong is reported as a likely rig-description mismatch.
 //! 6. **Report** ([`Diagnosis`]): JSON, Markdown, SVG overlays of recording, base and final model.
 //!
+//! **Retaining wall** ([`wall_diagnose`]): the first step only, locating the mismatch. Each wall
+//! recording ([`wall_recording`]) is compared region by region (K0, mobilisation displacement,
+//! active plateau or passive peak, residual) with the base model's packing realisations through the
+//! same standardised residuals, with rig notes; candidate physics is not fitted on wall
+//! recordings yet (`missing_physics = "not_diagnosed"`).
+//!
 //! [`prove::prove`] checks the whole chain on synthetic recordings with a concealed effect.
 
 pub mod diagnose;
@@ -52,12 +58,14 @@ pub mod prove;
 pub mod rate;
 pub mod recording;
 mod report;
+pub mod wall_diagnose;
 pub mod wall_recording;
 
 pub use diagnose::{diagnose, Candidate, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis, Params};
 pub use features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
 pub use prove::{prove, Hidden, ProveConfig, ProveReport};
 pub use recording::{normal_stress_from_name, parse_recording, Recording, RecordingError};
+pub use wall_diagnose::{diagnose_wall, scenario_norm, WallDiagnoseConfig, WallDiagnosis, WallMismatch, WallRegionRow};
 pub use wall_recording::{parse_wall_recording, wall_features, WallFeatures, WallNorm, WallRecording};
 
 use std::path::{Path, PathBuf};
