@@ -66,9 +66,10 @@ enum Cmd {
         slurm: rodbox::slurm::SlurmArgs,
     },
     /// Diagnoses direct shear recordings against the model: locates the mismatch, names the
-    /// missing physics, refits, validates on a held-out recording.
+    /// missing physics, refits, validates on a held-out recording. For a retaining_wall scenario
+    /// it locates the mismatch only (docs/diagnosis-wall.md).
     Diagnose {
-        /// The test the recordings come from (a direct_shear scenario file; Table 1 base model).
+        /// The test the recordings come from (a direct_shear or retaining_wall scenario file).
         #[arg(long)]
         scenario: PathBuf,
         /// Recording CSV (one per normal stress; `sigma_<Pa>.csv` names give the stress).
@@ -80,7 +81,8 @@ enum Cmd {
         /// Normal stress (kPa) when the file name does not give it.
         #[arg(long)]
         normal_stress_kpa: Option<f64>,
-        /// Column mapping `quantity=HEADER` (quantities: shear_displacement, shear_stress, vertical_displacement).
+        /// Column mapping `quantity=HEADER` (direct shear: shear_displacement, shear_stress,
+        /// vertical_displacement; wall: wall_displacement, wall_force, k).
         #[arg(long)]
         column: Vec<String>,
         /// Output folder.
@@ -471,11 +473,52 @@ fn main() -> Result<()> {
             pool.install(|| study_cmd(&target, arg.as_deref(), out, quick, quiet, &slurm))?;
         }
         Cmd::Diagnose { scenario, recording, packing, normal_stress_kpa, column, out, quiet } => {
-            let ScenarioSpec::DirectShear(ds) = read_scenario(&scenario)? else {
-                anyhow::bail!(
-                    "{}: diagnose needs a direct_shear scenario (the wall test is not supported yet)",
+            let ds = match read_scenario(&scenario)? {
+                ScenarioSpec::DirectShear(ds) => ds,
+                ScenarioSpec::RetainingWall(ws) => {
+                    anyhow::ensure!(
+                        packing.is_empty() && normal_stress_kpa.is_none(),
+                        "--packing and --normal-stress-kpa apply to direct shear recordings, not to the wall test"
+                    );
+                    let cfg = rodbox_diagnose::WallDiagnoseConfig { scenario: ws, ..Default::default() };
+                    let (ctl, pb) = progress_control(quiet, "diagnose wall");
+                    // a force column needs K = 2F/(γ·H²·t): γ and H of the scenario's settled backfill
+                    let mut norm = None;
+                    let mut recs = Vec::new();
+                    for p in &recording {
+                        let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+                        let name = p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                        let r = match rodbox_diagnose::parse_wall_recording(&text, &name, norm.as_ref(), &column) {
+                            Ok(r) => r,
+                            // only the missing normalisation is worth a settling run; other errors stand
+                            Err(e) if norm.is_none() && e.to_string().contains("unit weight") => {
+                                norm = Some(rodbox_diagnose::scenario_norm(&cfg.scenario, cfg.seed, &ctl)?);
+                                rodbox_diagnose::parse_wall_recording(&text, &name, norm.as_ref(), &column)?
+                            }
+                            Err(e) => return Err(e.into()),
+                        };
+                        recs.push(r);
+                    }
+                    let d = rodbox_diagnose::diagnose_wall(&cfg, &recs, &ctl)?;
+                    if let Some(pb) = pb {
+                        pb.finish_and_clear();
+                    }
+                    d.write(&out).with_context(|| format!("writing {}", out.display()))?;
+                    println!(
+                        "wall test: {} of {} regions beyond |z| 2 over {} recording(s), {} rig note(s); missing physics: {}; wrote {}",
+                        d.mismatch.len(),
+                        d.residuals.len(),
+                        d.recordings.len(),
+                        d.rig_notes.len(),
+                        d.missing_physics,
+                        out.join("diagnosis.md").display()
+                    );
+                    return Ok(());
+                }
+                ScenarioSpec::Biaxial(_) => anyhow::bail!(
+                    "{}: diagnose needs a direct_shear or retaining_wall scenario (not biaxial)",
                     scenario.display()
-                );
+                ),
             };
             anyhow::ensure!(
                 packing.is_empty() || packing.len() == recording.len(),
