@@ -491,7 +491,7 @@ fn main() -> Result<()> {
                         let r = match rodbox_diagnose::parse_wall_recording(&text, &name, norm.as_ref(), &column) {
                             Ok(r) => r,
                             // only the missing normalisation is worth a settling run; other errors stand
-                            Err(e) if norm.is_none() && e.to_string().contains("unit weight") => {
+                            Err(rodbox_diagnose::RecordingError::NeedsNorm { .. }) if norm.is_none() => {
                                 norm = Some(rodbox_diagnose::scenario_norm(&cfg.scenario, cfg.seed, &ctl)?);
                                 rodbox_diagnose::parse_wall_recording(&text, &name, norm.as_ref(), &column)?
                             }

@@ -55,6 +55,14 @@ pub enum RecordingError {
         /// What is wrong.
         message: String,
     },
+    /// A wall force column, but no backfill unit weight, height and rod length to turn it into K.
+    #[error("{file}: column `{column}` is a wall force; it needs the backfill's unit weight, height and rod length (from the scenario) to become K = 2F/(γ·H²·t)")]
+    NeedsNorm {
+        /// File name.
+        file: String,
+        /// The force column header.
+        column: String,
+    },
     /// A cell is not a number.
     #[error("{file}: line {line}, column `{column}`: `{text}` is not a number")]
     BadNumber {

@@ -12,8 +12,8 @@
 //! `wall_displacement=HEADER`, `wall_force=HEADER`, `k=HEADER` map other labs' names. Errors
 //! name the file and the column ([`RecordingError`]).
 //!
-//! These features are what the wall test's diagnosis will compare; the diagnosis itself runs on
-//! direct shear recordings only so far.
+//! These features are what the wall test's diagnosis compares ([`crate::wall_diagnose`]: it
+//! locates the mismatch by region; candidate fitting runs on direct shear recordings only so far).
 
 use crate::recording::{split_unit, RecordingError};
 use serde::{Deserialize, Serialize};
@@ -161,11 +161,7 @@ pub fn parse_wall_recording(
                 header: header.to_string(),
             })?;
             let f = unit_factor(Q::Force, k)?;
-            let n = norm.ok_or_else(|| RecordingError::BadOverride {
-                file: file.clone(),
-                spec: cols[k].clone(),
-                message: "a wall force needs the backfill's unit weight, height and rod length (from the scenario) to become K".into(),
-            })?;
+            let n = norm.ok_or_else(|| RecordingError::NeedsNorm { file: file.clone(), column: cols[k].clone() })?;
             (k, f * 2.0 / (n.unit_weight_n_per_m3 * n.height_m * n.height_m * n.thickness_m))
         }
     };
