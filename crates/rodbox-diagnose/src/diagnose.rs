@@ -993,7 +993,8 @@ pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64, delta_chi2: f64) -> 
     if pts.is_empty() {
         return (f64::NAN, f64::NAN, [f64::NAN, f64::NAN]);
     }
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // equal magnitudes keep their lowest loss
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     pts.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12 * a.0.abs().max(1.0));
     let (ib, &(xb, fb)) = pts.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).expect("points");
     let thr = fb + delta_chi2 * (fb / dof.max(1.0)).max(1.0);
@@ -1194,9 +1195,20 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let score =
         |cand: Candidate, pc: Params, prof: Vec<(f64, f64)>, mu_at: Vec<(f64, f64)>| -> Result<Fit, DiagnoseError> {
             let grid = cand.default_grid();
-            let (_, _, interval) = profile_interval(prof.clone(), dof, cfg.interval_delta_chi2);
             let mbest = cand.magnitude(&pc);
             let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
+            // The profile's grid losses are parabola vertices in μ, predictions never run, which can
+            // lie below what any run reached (v4a proof, end friction: a vertex at 0.2 below the
+            // refined point's 3.9, so the interval [0.196, 0.233] left out the fitted 0.168). `pc` is
+            // the fit: no point of the profile counts as better than its evaluated loss.
+            let mut prof: Vec<(f64, f64)> = prof.into_iter().map(|(m, l)| (m, l.max(lfit))).collect();
+            prof.push((mbest, lfit));
+            let (_, _, interval) = profile_interval(prof.clone(), dof, cfg.interval_delta_chi2);
+            debug_assert!(
+                !lfit.is_finite() || (interval[0] <= mbest * (1.0 + 1e-9) && mbest <= interval[1] * (1.0 + 1e-9)),
+                "{}: interval {interval:?} leaves out the fit {mbest}",
+                cand.name()
+            );
             let (lho, zho, _) = loss_cases(&[holdout], pc)?;
             // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
             // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
