@@ -85,6 +85,10 @@ enum Cmd {
         /// vertical_displacement; wall: wall_displacement, wall_force, k).
         #[arg(long)]
         column: Vec<String>,
+        /// Also calibrate kn and ks (one common scale, ratio kept) with μ in the base calibration
+        /// (off by default: see docs/diagnosis.md, "Base calibration").
+        #[arg(long)]
+        fit_stiffness: bool,
         /// Output folder.
         #[arg(long, default_value = "results/diagnosis")]
         out: PathBuf,
@@ -472,13 +476,13 @@ fn main() -> Result<()> {
             let pool = pool(threads)?;
             pool.install(|| study_cmd(&target, arg.as_deref(), out, quick, quiet, &slurm))?;
         }
-        Cmd::Diagnose { scenario, recording, packing, normal_stress_kpa, column, out, quiet } => {
+        Cmd::Diagnose { scenario, recording, packing, normal_stress_kpa, column, fit_stiffness, out, quiet } => {
             let ds = match read_scenario(&scenario)? {
                 ScenarioSpec::DirectShear(ds) => ds,
                 ScenarioSpec::RetainingWall(ws) => {
                     anyhow::ensure!(
-                        packing.is_empty() && normal_stress_kpa.is_none(),
-                        "--packing and --normal-stress-kpa apply to direct shear recordings, not to the wall test"
+                        packing.is_empty() && normal_stress_kpa.is_none() && !fit_stiffness,
+                        "--packing, --normal-stress-kpa and --fit-stiffness apply to direct shear recordings, not to the wall test"
                     );
                     let cfg = rodbox_diagnose::WallDiagnoseConfig { scenario: ws, ..Default::default() };
                     let (ctl, pb) = progress_control(quiet, "diagnose wall");
@@ -526,7 +530,11 @@ fn main() -> Result<()> {
                 packing.len(),
                 recording.len()
             );
-            let cfg = rodbox_diagnose::DiagnoseConfig { scenario: ds, ..Default::default() };
+            let cfg = rodbox_diagnose::DiagnoseConfig {
+                scenario: ds,
+                stiffness_evals: if fit_stiffness { 16 } else { 0 },
+                ..Default::default()
+            };
             let packs: Vec<Option<PathBuf>> =
                 if packing.is_empty() { vec![None; recording.len()] } else { packing.into_iter().map(Some).collect() };
             let (ctl, pb) = progress_control(quiet, "diagnose");

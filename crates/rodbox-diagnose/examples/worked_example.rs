@@ -21,6 +21,9 @@ fn main() {
     c.coulomb_cap = CoulombCap::Total;
     let (kn, ks) = (c.kn(), c.ks());
     c.set_kn_ks_mu(kn, ks, 0.3819);
+    // foreign data from another program: calibrate kn/ks with μ (opt-in; see docs/diagnosis.md,
+    // "Base calibration", for why it is off by default)
+    cfg.stiffness_evals = 16;
     let mut recs: Vec<PathBuf> = std::fs::read_dir(&dir)
         .expect("dir")
         .filter_map(|e| e.ok().map(|e| e.path()))

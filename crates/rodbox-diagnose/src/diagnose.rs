@@ -226,9 +226,13 @@ pub struct DiagnoseConfig {
     /// Golden-section refinements of the best magnitude between its grid neighbours (default 3).
     pub refine_iters: usize,
     /// Loss evaluations of the base calibration's joint (μ, stiffness) Nelder–Mead after the
-    /// golden section on μ (default 16; 0 = kn and ks stay the scenario's). kn and ks are scaled
-    /// together (ratio kept).
-    #[serde(default = "sixteen")]
+    /// golden section on μ (default 0: kn and ks stay the scenario's; 16 is a working budget; the
+    /// CLI's `--fit-stiffness`). kn and ks are scaled together (ratio kept). Off by default
+    /// because it is measured to make the full proof worse: the base stiffness absorbs part of the
+    /// missing effect (end friction, size dispersion, Hertz: scales 0.33–1.40 instead of 1), and
+    /// candidates outside the jointly refined two are then profiled at that compensating stiffness
+    /// (docs/diagnosis.md, "Full proof, measured").
+    #[serde(default)]
     pub stiffness_evals: usize,
     /// How many of the best candidates (by fitted loss after the profile) get a joint Nelder–Mead
     /// refinement of (ln magnitude, μ, ln stiffness scale) (default 2; 0 = none; Hertz without
@@ -272,7 +276,7 @@ impl Default for DiagnoseConfig {
             mu_factors: vec![0.75, 0.95, 1.15],
             refine_iters: 3,
             mu_extend: 2,
-            stiffness_evals: 16,
+            stiffness_evals: 0,
             refine2d_top: 2,
             refine2d_evals: 24,
             interval_delta_chi2: 4.0,
@@ -291,10 +295,6 @@ fn two() -> usize {
 
 fn twenty_four() -> usize {
     24
-}
-
-fn sixteen() -> usize {
-    16
 }
 
 fn four() -> f64 {
