@@ -182,29 +182,7 @@ pub struct WallDiagnosis {
 /// from K0 to the branch's extreme (the extreme lies on K0's other side), the mobilisation
 /// displacement is the |u| of the extreme.
 pub fn branch_features(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
-    let f = wall_features(u_mm, k);
-    if f.active == active || f.values[0].is_nan() {
-        return f.values;
-    }
-    let n = u_mm.len().min(k.len());
-    let [k0, _, _, _, residual] = f.values;
-    let run = running_mean(&k[..n], 5);
-    let (plateau, peak, target) = if active {
-        let m = run.iter().copied().fold(f64::INFINITY, f64::min);
-        (m, f64::NAN, m)
-    } else {
-        let m = run.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        (f64::NAN, m, m)
-    };
-    let goal = k0 + 0.9 * (target - k0);
-    // K never crossed K0 toward the branch's extreme (an active curve that only rises after its
-    // first samples): the 90 % point cannot lie beyond the extreme, so it is the extreme's place
-    let mob = (0..n)
-        .find(|&i| if active { run[i] <= goal } else { run[i] >= goal })
-        .or_else(|| run.iter().position(|&r| r == target))
-        .map(|i| u_mm[i].abs())
-        .unwrap_or(f64::NAN);
-    [k0, mob, plateau, peak, residual]
+    crate::wall_recording::wall_features_on(u_mm, k, Some(active)).values
 }
 
 /// Noise sd of each region of a recording (order of [`WALL_FEATURE_NAMES`]): the robust scatter

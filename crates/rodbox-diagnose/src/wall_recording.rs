@@ -203,8 +203,16 @@ pub struct WallFeatures {
 ///   the plateau (active) or the peak (passive);
 /// * `residual`: mean K over the last third of |u|.
 pub fn wall_features(u_mm: &[f64], k: &[f64]) -> WallFeatures {
+    wall_features_on(u_mm, k, None)
+}
+
+/// [`wall_features`] on a given branch (`Some(true)`: active) instead of the one read from K
+/// (`None`). Where the running mean of K never covers 90 % of the way from K0 to the branch's
+/// extreme (the extreme lies on K0's other side, as on a model's active curve that dips at its
+/// first sample and then rises), the mobilisation displacement is the |u| of the extreme.
+pub fn wall_features_on(u_mm: &[f64], k: &[f64], branch: Option<bool>) -> WallFeatures {
     let n = u_mm.len().min(k.len());
-    let nan = WallFeatures { active: true, values: [f64::NAN; 5] };
+    let nan = WallFeatures { active: branch.unwrap_or(true), values: [f64::NAN; 5] };
     if n < 3 {
         return nan;
     }
@@ -220,7 +228,7 @@ pub fn wall_features(u_mm: &[f64], k: &[f64]) -> WallFeatures {
             k[a..b].iter().sum::<f64>() / (b - a) as f64
         })
         .collect();
-    let active = residual < k0;
+    let active = branch.unwrap_or(residual < k0);
     let (plateau, peak, target) = if active {
         let m = run.iter().cloned().fold(f64::INFINITY, f64::min);
         (m, f64::NAN, m)
@@ -231,6 +239,7 @@ pub fn wall_features(u_mm: &[f64], k: &[f64]) -> WallFeatures {
     let goal = k0 + 0.9 * (target - k0);
     let mob = (0..n)
         .find(|&i| if active { run[i] <= goal } else { run[i] >= goal })
+        .or_else(|| run.iter().position(|&r| r == target))
         .map(|i| u_mm[i].abs())
         .unwrap_or(f64::NAN);
     WallFeatures { active, values: [k0, mob, plateau, peak, residual] }
