@@ -99,12 +99,12 @@ pub struct ProveConfig {
 }
 
 /// The full proof (`rodbox prove`, `just prove`), sized to run in 30–50 min on 2 shared cores
-/// (measured: 2782 s wall, 1987 s CPU, release, docs/diagnosis.md): the
+/// (measured v4: 3218 s wall, 3142 s CPU on shared cores, release, docs/diagnosis.md): the
 /// reduced rig of [`ProveConfig::quick`] (1 mm gap, short consolidation), 3 normal stresses
 /// (27.24, 108.96, 217.93 kPa; 108.96 held out), 3 mm of shear, every candidate of
 /// [`crate::Candidate::all`] on its plausible grid with μ factors {0.75, 0.95, 1.15} (μ profiled
 /// by a parabola at each magnitude), golden section on μ (5 iterations), 2 refinements of the
-/// magnitude, 2 interval refits, the rate check on, and 9 cases: one or two of each hidden effect
+/// magnitude, the joint Nelder–Mead refinement of the best 2 candidates, 2 interval refits, the rate check on, and 9 cases: one or two of each hidden effect
 /// and three nulls.
 impl Default for ProveConfig {
     fn default() -> Self {
