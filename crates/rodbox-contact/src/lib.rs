@@ -803,7 +803,7 @@ mod tests {
                     let (fe, kt, _) = m.hertz_at(ov);
                     let fd = -2.0 * beta * (c.m_eff * kt).sqrt() * vn;
                     let fcap = if total { (fe + fd).abs() } else { fe };
-                    prop_assert!(o.ft.abs() <= mu * fcap * (1.0 + 1e-9) + 1e-300);
+                    prop_assert!(o.ft.abs() <= mu * (fcap * (1.0 + 1e-9) + 1e-12 * (fe.abs() + fd.abs())) + 1e-300);
                     prop_assert!(h.fs.is_finite());
                 }
             }
@@ -828,7 +828,9 @@ mod tests {
                     let fe = 1e7 * ov;
                     let fd = -2.0 * beta * (c.m_eff * 1e7).sqrt() * vn;
                     let fcap = if total { (fe + fd).abs() } else { fe };
-                    prop_assert!(o.ft.abs() <= mu * fcap * (1.0 + 1e-12) + 1e-300);
+                    // rounding is relative to the terms of fe + fd, not to their sum: with total,
+                    // fe + fd can cancel to almost nothing (a CI run found such a case)
+                    prop_assert!(o.ft.abs() <= mu * (fcap + 1e-12 * (fe.abs() + fd.abs())) + 1e-300);
                 }
             }
         }
