@@ -10,7 +10,9 @@ use rodbox_core::{Disk, Vec2};
 use rodbox_scenarios::direct_shear::{self, DirectShearSpec};
 use rodbox_scenarios::{Control, ScenarioError};
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Errors of a diagnosis.
@@ -682,6 +684,27 @@ struct Engine<'a> {
     ctl: &'a Control,
     count: AtomicUsize,
     failed: AtomicUsize,
+    /// Curves already run, by (case, seed, parameters' bits): a simulation is deterministic, so a
+    /// point the search visits twice (the fit rescored after its refinement, a vertex equal to a
+    /// refined point) is not run again.
+    memo: Mutex<HashMap<MemoKey, SimCurve>>,
+}
+
+type MemoKey = (usize, u64, [u64; 9]);
+
+fn memo_key(case: usize, p: &Params, seed: u64) -> MemoKey {
+    let f = [
+        p.mu,
+        p.cohesion_f0,
+        p.rolling_mu_r,
+        p.wall_friction,
+        p.speed_factor,
+        p.end_friction,
+        p.hertz_f_ref,
+        p.dispersion,
+        p.stiffness_scale,
+    ];
+    (case, seed, f.map(f64::to_bits))
 }
 
 impl Engine<'_> {
@@ -707,6 +730,10 @@ impl Engine<'_> {
         if self.ctl.cancelled() {
             return Err(DiagnoseError::Cancelled);
         }
+        let key = memo_key(case, p, seed);
+        if let Some(c) = self.memo.lock().expect("memo").get(&key) {
+            return Ok(c.clone());
+        }
         let spec = self.spec(case, p, seed)?;
         let ctl = Control { cancel: self.ctl.cancel.clone(), progress: None, observer: None };
         let c = match run_curve(&spec, &ctl) {
@@ -722,6 +749,7 @@ impl Engine<'_> {
             Err(e) => return Err(e),
         };
         self.count.fetch_add(1, Ordering::Relaxed);
+        self.memo.lock().expect("memo").insert(key, c.clone());
         Ok(c)
     }
 
@@ -981,49 +1009,50 @@ fn interp(nodes: &[(f64, f64)], x: f64) -> f64 {
     }
 }
 
-/// Best point of a profile `(x > 0, loss)` and its interval: where the loss, interpolated linearly
-/// in ln x between evaluated points, is below `min + Δ·max(1, min/dof)` (Δ = `delta_chi2`: 1 for
-/// 1 sd, 4 for 2 sd; scaled by the
-/// reduced chi-square, so that a fit whose residuals exceed their sd gets a proportionally wider
-/// interval), widened to at least the search's resolution: the log-midpoints to the evaluated
-/// neighbours of the best point (a grid cannot locate a minimum better than that). At the edge
-/// of the evaluated range the interval extends to the edge point.
-pub fn profile_interval(mut pts: Vec<(f64, f64)>, dof: f64, delta_chi2: f64) -> (f64, f64, [f64; 2]) {
-    pts.retain(|p| p.0 > 0.0 && p.1.is_finite());
-    if pts.is_empty() {
-        return (f64::NAN, f64::NAN, [f64::NAN, f64::NAN]);
-    }
+/// Best point of a profile and its interval. `pts` are profile points `(x > 0, loss)`, the loss
+/// minimised over μ at x (evaluated, never predicted); `bounds` are points evaluated at whatever μ
+/// a search visited (the joint refinement's), upper bounds of the profile at their x. The
+/// threshold is `min + Δ·max(1, min/dof)` over both (Δ = `delta_chi2`: 1 for 1 sd, 4 for 2 sd;
+/// scaled by the reduced chi-square, so that a fit whose residuals exceed their sd gets a
+/// proportionally wider interval). The interval spans every point, profile or bound, below the
+/// threshold, and on each side extends by linear interpolation in ln x towards the nearest
+/// profile point beyond it (which is above the threshold); with none beyond, it ends at the
+/// outermost point below. A bound above the threshold ends nothing: a better μ may exist at its x
+/// (v4 full proof, end friction 0.179: refinement points at poor μ next to the fit 0.168 cut the
+/// interval to [0.160, 0.176]). Finally the interval is widened to at least the search's
+/// resolution: the log-midpoints from the best point to its profile neighbours (a grid cannot
+/// locate a minimum better than that).
+pub fn profile_interval(
+    pts: Vec<(f64, f64)>,
+    bounds: &[(f64, f64)],
+    dof: f64,
+    delta_chi2: f64,
+) -> (f64, f64, [f64; 2]) {
+    let ok = |p: &(f64, f64)| p.0 > 0.0 && p.1.is_finite();
+    let mut prof: Vec<(f64, f64)> = pts.into_iter().filter(ok).collect();
     // equal magnitudes keep their lowest loss
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    pts.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12 * a.0.abs().max(1.0));
-    let (ib, &(xb, fb)) = pts.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).expect("points");
+    prof.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    prof.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12 * a.0.abs().max(1.0));
+    let all: Vec<(f64, f64)> = prof.iter().cloned().chain(bounds.iter().cloned().filter(ok)).collect();
+    let Some(&(xb, fb)) = all.iter().min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.total_cmp(&b.0))) else {
+        return (f64::NAN, f64::NAN, [f64::NAN, f64::NAN]);
+    };
     let thr = fb + delta_chi2 * (fb / dof.max(1.0)).max(1.0);
-    let lx: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
-    let mut lo = lx[ib];
-    let mut i = ib;
-    while i > 0 {
-        let (f0, f1) = (pts[i - 1].1, pts[i].1);
-        if f0 > thr {
-            lo = lx[i] - (lx[i] - lx[i - 1]) * (thr - f1) / (f0 - f1).max(1e-12);
-            break;
-        }
-        lo = lx[i - 1];
-        i -= 1;
-    }
-    let mut hi = lx[ib];
-    let mut i = ib;
-    while i + 1 < pts.len() {
-        let (f0, f1) = (pts[i].1, pts[i + 1].1);
-        if f1 > thr {
-            hi = lx[i] + (lx[i + 1] - lx[i]) * (thr - f0) / (f1 - f0).max(1e-12);
-            break;
-        }
-        hi = lx[i + 1];
-        i += 1;
-    }
+    let inside = all.iter().filter(|p| p.1 <= thr);
+    let first = inside.clone().min_by(|a, b| a.0.total_cmp(&b.0)).copied().unwrap_or((xb, fb));
+    let last = inside.max_by(|a, b| a.0.total_cmp(&b.0)).copied().unwrap_or((xb, fb));
+    let cross = |(xi, fi): (f64, f64), (xo, fo): (f64, f64)| {
+        let (li, lo) = (xi.ln(), xo.ln());
+        li + (lo - li) * ((thr - fi) / (fo - fi).max(1e-12)).clamp(0.0, 1.0)
+    };
+    let below = |x: f64| prof.iter().rev().find(|p| p.0 < x * (1.0 - 1e-12)).copied();
+    let above = |x: f64| prof.iter().find(|p| p.0 > x * (1.0 + 1e-12)).copied();
+    let lo = below(first.0).map_or(first.0.ln(), |o| cross(first, o));
+    let hi = above(last.0).map_or(last.0.ln(), |o| cross(last, o));
     // resolution of the search
-    let res_lo = if ib > 0 { 0.5 * (lx[ib - 1] + lx[ib]) } else { lx[ib] };
-    let res_hi = if ib + 1 < pts.len() { 0.5 * (lx[ib] + lx[ib + 1]) } else { lx[ib] };
+    let lb = xb.ln();
+    let res_lo = below(xb).map_or(lb, |o| 0.5 * (lb + o.0.ln()));
+    let res_hi = above(xb).map_or(lb, |o| 0.5 * (lb + o.0.ln()));
     (xb, fb, [lo.min(res_lo).exp(), hi.max(res_hi).exp()])
 }
 
@@ -1080,8 +1109,17 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     if shear_mm.is_nan() || shear_mm <= 0.05 {
         return Err(DiagnoseError::Input(format!("recordings too short: last shear displacement {shear_mm} mm")));
     }
-    let eng =
-        Engine { cfg, cases, width, split, shear_mm, ctl, count: AtomicUsize::new(0), failed: AtomicUsize::new(0) };
+    let eng = Engine {
+        cfg,
+        cases,
+        width,
+        split,
+        shear_mm,
+        ctl,
+        count: AtomicUsize::new(0),
+        failed: AtomicUsize::new(0),
+        memo: Mutex::new(HashMap::new()),
+    };
     let cases = &eng.cases;
     // Recording features on the common displacement range.
     let rec: Vec<(Features, [f64; NF], SimCurve)> = cases
@@ -1187,70 +1225,75 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     // 3. Candidates: grid of magnitude × μ factor, then refine the magnitude.
     ctl.report(2.0 / total_steps, "candidates");
     // (result, parameters, candidate, z of every curve, μ profile nodes (ln magnitude, μ), profile
-    // (magnitude, loss))
-    type Fit = (CandidateResult, Params, Candidate, Vec<[f64; NF]>, Vec<(f64, f64)>, Vec<(f64, f64)>);
-    // The result of a candidate at its fitted point `pc`, with the profile `prof` (magnitude,
-    // loss) for its interval and the μ profile `mu_at` (ln magnitude, μ) for the refits.
+    // (magnitude, loss), bounds (magnitude, loss) of the refinement)
+    type Fit = (CandidateResult, Params, Candidate, Vec<[f64; NF]>, Vec<(f64, f64)>, Vec<(f64, f64)>, Vec<(f64, f64)>);
+    // The result of a candidate at its fitted point `pc`, with the profile `prof` and the bounds
+    // `bounds` (magnitude, loss; see `profile_interval`) for its interval and the μ profile `mu_at`
+    // (ln magnitude, μ) for the refits.
     let dof = nfit.saturating_sub(2).max(1) as f64;
-    let score =
-        |cand: Candidate, pc: Params, prof: Vec<(f64, f64)>, mu_at: Vec<(f64, f64)>| -> Result<Fit, DiagnoseError> {
-            let grid = cand.default_grid();
-            let mbest = cand.magnitude(&pc);
-            let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
-            // The profile's grid losses are parabola vertices in μ, predictions never run, which can
-            // lie below what any run reached (v4a proof, end friction: a vertex at 0.2 below the
-            // refined point's 3.9, so the interval [0.196, 0.233] left out the fitted 0.168). `pc` is
-            // the fit: no point of the profile counts as better than its evaluated loss.
-            let mut prof: Vec<(f64, f64)> = prof.into_iter().map(|(m, l)| (m, l.max(lfit))).collect();
-            prof.push((mbest, lfit));
-            let (_, _, interval) = profile_interval(prof.clone(), dof, cfg.interval_delta_chi2);
-            debug_assert!(
-                !lfit.is_finite() || (interval[0] <= mbest * (1.0 + 1e-9) && mbest <= interval[1] * (1.0 + 1e-9)),
-                "{}: interval {interval:?} leaves out the fit {mbest}",
-                cand.name()
-            );
-            let (lho, zho, _) = loss_cases(&[holdout], pc)?;
-            // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
-            // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
-            let pairs: Vec<(f64, f64)> = zb_all[holdout]
-                .iter()
-                .zip(&zho[0])
-                .filter(|(a, b)| a.is_finite() && b.is_finite())
-                .map(|(a, b)| (*a, *b))
-                .collect();
-            let md: f64 = pairs.iter().map(|(a, b)| a * a - b * b).sum();
-            let se = 2.0 * pairs.iter().map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-            let ln_n = (nfit.max(1) as f64).ln();
-            let bic = [lb_fit + ln_n, lfit + 2.0 * ln_n];
-            let (pname, unit) = cand.parameter();
-            Ok((
-                CandidateResult {
-                    name: cand.name().into(),
-                    parameter: pname.into(),
-                    unit: unit.into(),
-                    value: mbest,
-                    interval,
-                    mu: pc.mu,
-                    stiffness_scale: pc.stiffness_scale,
-                    at_grid_edge: (mbest - grid[0]).abs() < 1e-12 || (mbest - grid[grid.len() - 1]).abs() < 1e-12,
-                    fitted_loss: lfit,
-                    heldout_loss: lho,
-                    heldout_improvement: md,
-                    heldout_se: se,
-                    bic,
-                    accepted: false,
-                    indistinguishable_from: Vec::new(),
-                    interval_profile: interval,
-                    interval_seed_estimates: Vec::new(),
-                    refined_2d: false,
-                },
-                pc,
-                cand,
-                zfit_c.into_iter().chain(zho).collect::<Vec<[f64; NF]>>(),
-                mu_at,
-                prof,
-            ))
-        };
+    let score = |cand: Candidate,
+                 pc: Params,
+                 prof: Vec<(f64, f64)>,
+                 bounds: Vec<(f64, f64)>,
+                 mu_at: Vec<(f64, f64)>|
+     -> Result<Fit, DiagnoseError> {
+        let grid = cand.default_grid();
+        let mbest = cand.magnitude(&pc);
+        let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
+        // `pc` is the fit, the best point evaluated: no point counts as better than its loss
+        // (the runs are deterministic, so this only guards the interval's invariant).
+        let mut prof: Vec<(f64, f64)> = prof.into_iter().map(|(m, l)| (m, l.max(lfit))).collect();
+        prof.push((mbest, lfit));
+        let bounds: Vec<(f64, f64)> = bounds.into_iter().map(|(m, l)| (m, l.max(lfit))).collect();
+        let (_, _, interval) = profile_interval(prof.clone(), &bounds, dof, cfg.interval_delta_chi2);
+        debug_assert!(
+            !lfit.is_finite() || (interval[0] <= mbest * (1.0 + 1e-9) && mbest <= interval[1] * (1.0 + 1e-9)),
+            "{}: interval {interval:?} leaves out the fit {mbest}",
+            cand.name()
+        );
+        let (lho, zho, _) = loss_cases(&[holdout], pc)?;
+        // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
+        // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
+        let pairs: Vec<(f64, f64)> = zb_all[holdout]
+            .iter()
+            .zip(&zho[0])
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .map(|(a, b)| (*a, *b))
+            .collect();
+        let md: f64 = pairs.iter().map(|(a, b)| a * a - b * b).sum();
+        let se = 2.0 * pairs.iter().map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let ln_n = (nfit.max(1) as f64).ln();
+        let bic = [lb_fit + ln_n, lfit + 2.0 * ln_n];
+        let (pname, unit) = cand.parameter();
+        Ok((
+            CandidateResult {
+                name: cand.name().into(),
+                parameter: pname.into(),
+                unit: unit.into(),
+                value: mbest,
+                interval,
+                mu: pc.mu,
+                stiffness_scale: pc.stiffness_scale,
+                at_grid_edge: (mbest - grid[0]).abs() < 1e-12 || (mbest - grid[grid.len() - 1]).abs() < 1e-12,
+                fitted_loss: lfit,
+                heldout_loss: lho,
+                heldout_improvement: md,
+                heldout_se: se,
+                bic,
+                accepted: false,
+                indistinguishable_from: Vec::new(),
+                interval_profile: interval,
+                interval_seed_estimates: Vec::new(),
+                refined_2d: false,
+            },
+            pc,
+            cand,
+            zfit_c.into_iter().chain(zho).collect::<Vec<[f64; NF]>>(),
+            mu_at,
+            prof,
+            bounds,
+        ))
+    };
     let mut results: Vec<Fit> = Vec::new();
     for &cand in &cfg.candidates {
         // the Hertz law's F_ref is defined by the scenario's kn (see `Candidate::HertzContact`)
@@ -1312,15 +1355,41 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 }
             }
         }
-        // Profile over μ: at each magnitude, the minimum over μ of a parabola through the losses at
-        // the μ factors (μ re-optimised for every magnitude without further runs), so that μ does
-        // not stay pinned to a factor grid that may miss the truth.
+        // Profile over μ: at each magnitude, the vertex of a parabola through the losses at the μ
+        // factors is run too (where it is not one of them), so that μ does not stay pinned to a
+        // factor grid that may miss the truth; the profile is the best evaluated point at each
+        // magnitude. The vertex is only a proposal: the loss is rugged in μ (a peak that moves
+        // jumps the features), and v4's rolling-resistance case had a vertex of loss 0 predicted
+        // at μ_r 0.1 where every run there was above 450, which sent the refinement to a
+        // compensating pair at loss 62 while the truth (loss 3.8) sat next to a grid point of
+        // loss 35.
+        let at_mag = |evals: &[(Params, f64)], m: f64| -> Vec<(f64, f64)> {
+            evals.iter().filter(|(p, _)| (mag(p) - m).abs() < 1e-12).map(|(p, l)| (p.mu, *l)).collect()
+        };
+        let vertices: Vec<Params> = grid
+            .iter()
+            .filter_map(|&m| {
+                let at = at_mag(&evals, m);
+                let (mu_s, _) = parabola_min(&at);
+                let known = at.iter().any(|(mu, _)| (mu - mu_s).abs() <= 1e-3 * mu.abs());
+                (mu_s.is_finite() && !known).then(|| Params { mu: mu_s, ..pb }.with(cand, m))
+            })
+            .collect();
+        if !vertices.is_empty() {
+            let jobs: Vec<(usize, Params)> =
+                vertices.iter().flat_map(|&p| fit_idx.iter().map(move |&c| (c, p))).collect();
+            let out = eng.eval(&jobs)?;
+            for (k, p) in vertices.iter().enumerate() {
+                let l: f64 =
+                    (0..nf).map(|i| loss_of(&z_vec(&out[k * nf + i].0, &rec[fit_idx[i]].0, &sd[fit_idx[i]]))).sum();
+                evals.push((*p, l));
+            }
+        }
         let mut prof: Vec<(f64, f64)> = Vec::new();
         let mut mu_at: Vec<(f64, f64)> = Vec::new();
         for &m in &grid {
-            let at: Vec<(f64, f64)> =
-                evals.iter().filter(|(p, _)| (mag(p) - m).abs() < 1e-12).map(|(p, l)| (p.mu, *l)).collect();
-            let (mu_s, l_s) = parabola_min(&at);
+            let (mu_s, l_s) =
+                at_mag(&evals, m).into_iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((f64::NAN, f64::INFINITY));
             prof.push((m, l_s));
             mu_at.push((m.ln(), mu_s));
         }
@@ -1337,9 +1406,9 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                 prof.push((x.exp(), l));
             }
         }
-        let (mbest, _, _) = profile_interval(prof.clone(), dof, cfg.interval_delta_chi2);
+        let (mbest, _, _) = profile_interval(prof.clone(), &[], dof, cfg.interval_delta_chi2);
         let pc = Params { mu: mu_of(mbest), ..pb }.with(cand, mbest);
-        results.push(score(cand, pc, prof, mu_at)?);
+        results.push(score(cand, pc, prof, Vec::new(), mu_at)?);
     }
     results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
     // 3b. Joint refinement of the best `refine2d_top` candidates: Nelder–Mead in (ln magnitude, μ,
@@ -1348,7 +1417,8 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     // joint optimum where the loss is not a parabola in μ (v3's full proof: end friction 0.2 at
     // μ 0.317, loss 149, where the truth 0.179 at μ 0.382 fits within the noise), and the base
     // calibration's stiffness may have absorbed part of the effect. Each evaluated point bounds the
-    // profile at its magnitude from above, so the points join the profile of the interval.
+    // profile at its magnitude from above, so the points join the interval as bounds (inside where
+    // below its threshold; see `profile_interval`).
     for k in 0..cfg.refine2d_top.min(results.len()) {
         let (r, p, cand) = (&results[k].0, results[k].1, results[k].2);
         let grid = cand.default_grid();
@@ -1374,22 +1444,23 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         if lb < r.fitted_loss {
             let pc = at(&xb);
             let mb = cand.magnitude(&pc);
-            let mut prof = results[k].5.clone();
-            prof.extend(evals.iter().map(|(x, l)| (cand.magnitude(&at(x)), *l)));
+            let prof = results[k].5.clone();
+            let mut bounds = results[k].6.clone();
+            bounds.extend(evals.iter().map(|(x, l)| (cand.magnitude(&at(x)), *l)));
             // the μ that goes with a magnitude near the refined point: the profile's, shifted by
             // what the refinement moved it at the best magnitude
             let shift = pc.mu - interp(&results[k].4, mb.ln());
             let mu_at: Vec<(f64, f64)> = results[k].4.iter().map(|&(x, m)| (x, m + shift)).collect();
-            results[k] = score(cand, pc, prof, mu_at)?;
+            results[k] = score(cand, pc, prof, bounds, mu_at)?;
             results[k].0.refined_2d = true;
         }
     }
     results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
     // Candidates the data cannot tell apart from the best: the difference of their total losses
     // (fitted + held out) is within 2 SE of the noise, SE = 2·sqrt(Σ (z_best − z_other)²).
-    if let Some(((best, _, cb, zb, _, _), rest)) = results.split_first_mut() {
+    if let Some(((best, _, cb, zb, _, _, _), rest)) = results.split_first_mut() {
         let lb: f64 = zb.iter().map(loss_of).sum();
-        for (r, _, c, z, _, _) in rest.iter() {
+        for (r, _, c, z, _, _, _) in rest.iter() {
             let lo: f64 = z.iter().map(loss_of).sum();
             let se = 2.0
                 * zb.iter()
@@ -1409,7 +1480,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         }
     }
     type Ranked = (CandidateResult, Params, Candidate, Vec<(f64, f64)>);
-    let mut results: Vec<Ranked> = results.into_iter().map(|(r, p, c, _, m, _)| (r, p, c, m)).collect();
+    let mut results: Vec<Ranked> = results.into_iter().map(|(r, p, c, _, m, _, _)| (r, p, c, m)).collect();
     let mut missing = "none".to_string();
     let mut pfinal = pb;
     let (kn0, ks0) = (cfg.scenario.model.material.contact.kn(), cfg.scenario.model.material.contact.ks());

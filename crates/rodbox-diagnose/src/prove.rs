@@ -104,8 +104,10 @@ pub struct ProveConfig {
 /// (27.24, 108.96, 217.93 kPa; 108.96 held out), 3 mm of shear, every candidate of
 /// [`crate::Candidate::all`] on its plausible grid with μ factors {0.75, 0.95, 1.15} (μ profiled
 /// by a parabola at each magnitude), golden section on μ (5 iterations), 2 refinements of the
-/// magnitude, the joint Nelder–Mead refinement of the best 2 candidates, 2 interval refits, the rate check on, and 9 cases: one or two of each hidden effect
-/// and three nulls.
+/// magnitude, the joint Nelder–Mead refinement of the best 2 candidates, 2 interval refits, the
+/// rate check on, and 10 cases: one or two of each hidden effect and three nulls (the tenth, a
+/// second rolling-resistance case, was added in v5; the draws and noise of cases 1–9 are those
+/// of v4, because every case draws in order).
 impl Default for ProveConfig {
     fn default() -> Self {
         let mut d = DiagnoseConfig::default();
@@ -130,6 +132,7 @@ impl Default for ProveConfig {
                 Hidden::SizeDispersion,
                 Hidden::EndFriction,
                 Hidden::None,
+                Hidden::RollingResistance,
             ],
             seed: 7,
             gen_seed: 1000,

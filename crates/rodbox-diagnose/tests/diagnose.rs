@@ -210,21 +210,50 @@ fn profile_interval_scales_with_reduced_chi_square_and_resolution() {
             (x, 10.0 + 100.0 * (x.ln() - 2f64.ln()).powi(2))
         })
         .collect();
-    let (xb, _, iv) = profile_interval(fine.clone(), 20.0, 1.0);
+    let (xb, _, iv) = profile_interval(fine.clone(), &[], 20.0, 1.0);
     assert!((xb - 2.0).abs() < 0.006);
     assert!((iv[0].ln() - (2f64.ln() - 0.1)).abs() < 0.01 && (iv[1].ln() - (2f64.ln() + 0.1)).abs() < 0.01, "{iv:?}");
     // the same profile with 10x the loss at its minimum on 10 dof: Δ = 10, ln-width 0.316
     let poor: Vec<(f64, f64)> = fine.iter().map(|(x, l)| (*x, l + 90.0)).collect();
-    let (_, _, iv) = profile_interval(poor, 10.0, 1.0);
+    let (_, _, iv) = profile_interval(poor, &[], 10.0, 1.0);
     assert!((iv[1].ln() - iv[0].ln() - 2.0 * 0.1f64.sqrt() * 1.0).abs() < 0.02 * 2.0, "{iv:?}");
     // a coarse grid: the interval reaches the log-midpoints to the neighbours at least
     let coarse = vec![(1.0, 500.0), (2.5, 3.0), (5.0, 400.0)];
-    let (xb, _, iv) = profile_interval(coarse, 5.0, 1.0);
+    let (xb, _, iv) = profile_interval(coarse.clone(), &[], 5.0, 1.0);
     assert_eq!(xb, 2.5);
     assert!((iv[0] - (2.5f64).sqrt()).abs() < 1e-9 && (iv[1] - 12.5f64.sqrt()).abs() < 1e-9, "{iv:?}");
     // Δχ² = 4 (2 sd, the default): twice the ln-width of Δχ² = 1
-    let (_, _, iv) = profile_interval(fine, 20.0, 4.0);
+    let (_, _, iv) = profile_interval(fine, &[], 20.0, 4.0);
     assert!((iv[0].ln() - (2f64.ln() - 0.2)).abs() < 0.01 && (iv[1].ln() - (2f64.ln() + 0.2)).abs() < 0.01, "{iv:?}");
+}
+
+/// Bounds (points at whatever μ a search visited) only widen the interval: one above the threshold
+/// next to the best does not cut it (it did in the v4 proof's end-friction case), one below it
+/// extends it and can be the best; and the interval spans a spike of the rugged loss between two
+/// points below the threshold.
+#[test]
+fn profile_interval_bounds_only_widen_it() {
+    use rodbox_diagnose::diagnose::profile_interval;
+    let coarse = vec![(1.0, 500.0), (2.5, 3.0), (5.0, 400.0)];
+    let (_, _, plain) = profile_interval(coarse.clone(), &[], 5.0, 1.0);
+    // a refinement point at a poor μ just above the best: ignored
+    let (xb, _, iv) = profile_interval(coarse.clone(), &[(2.6, 90.0), (2.4, 50.0)], 5.0, 1.0);
+    assert_eq!((xb, iv), (2.5, plain), "bounds above the threshold moved the interval");
+    // had they been profile points, they would have cut it to about [2.44, 2.55]
+    let mut cut = coarse.clone();
+    cut.extend([(2.6, 90.0), (2.4, 50.0)]);
+    let (_, _, narrow) = profile_interval(cut, &[], 5.0, 1.0);
+    assert!(narrow[0] > 2.4 && narrow[1] < 2.6, "{narrow:?}");
+    // a bound below the threshold far out: the interval reaches it and interpolates beyond
+    let (_, _, wide) = profile_interval(coarse.clone(), &[(4.0, 3.5)], 5.0, 1.0);
+    assert!(wide[1] > 4.0 && wide[1] < 5.0 && wide[0] == plain[0], "{wide:?}");
+    // a better bound becomes the best point
+    let (xb, fb, _) = profile_interval(coarse.clone(), &[(3.0, 1.0)], 5.0, 1.0);
+    assert_eq!((xb, fb), (3.0, 1.0));
+    // a spike between two points below the threshold does not split the interval
+    let spiky = vec![(1.0, 500.0), (2.0, 3.0), (2.5, 60.0), (3.0, 3.5), (6.0, 400.0)];
+    let (_, _, iv) = profile_interval(spiky, &[], 5.0, 1.0);
+    assert!(iv[0] < 2.0 && iv[1] > 3.0, "{iv:?}");
 }
 
 /// The realisation part of the interval: refits on other packing seeds that agree leave the
