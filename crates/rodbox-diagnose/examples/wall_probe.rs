@@ -2,7 +2,8 @@
 //! recording of it with 1 % Gaussian noise on the wall force (for `rodbox diagnose`).
 //!
 //! `cargo run -p rodbox-diagnose --example wall_probe -- COLUMNS LAYERS active|passive DH/H SEED [OUT.csv]`
-//! with `PACK=hex|sq|dep` (default random, porosity 0.207), `STEP=k` (print every k-th sample).
+//! with `PACK=hex|sq|dep` (default random, porosity 0.207), `STEP=k` (print every k-th sample),
+//! `WF=μ` (wall friction; default the scenario's).
 use rodbox_scenarios::wall::{run, BackfillPacking, WallMode, WallTestSpec};
 use rodbox_scenarios::Control;
 
@@ -20,6 +21,9 @@ fn main() {
     s.active_max_ratio = ratio;
     s.passive_max_ratio = ratio;
     s.samples = 100;
+    if let Some(wf) = std::env::var("WF").ok().and_then(|v| v.parse().ok()) {
+        s.wall_friction = wf;
+    }
     s.initial_jitter_m = 1e-4 * s.diameter;
     match std::env::var("PACK").as_deref() {
         Ok("hex") => {

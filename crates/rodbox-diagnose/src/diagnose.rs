@@ -5,7 +5,7 @@ use crate::recording::Recording;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
-use rodbox_contact::{CohesionSpec, NormalSpec, RollingSpec};
+use rodbox_contact::{CohesionSpec, ContactLawSpec, NormalSpec, RollingSpec};
 use rodbox_core::{Disk, Vec2};
 use rodbox_scenarios::direct_shear::{self, DirectShearSpec};
 use rodbox_scenarios::{Control, ScenarioError};
@@ -644,7 +644,18 @@ pub fn perturbed_spec(
         s.model.dt_safety = f;
         s.model.dt = None;
     }
-    let c = &mut s.model.material.contact;
+    apply_contact(&mut s.model.material.contact, p);
+    if p.end_friction > 0.0 {
+        s.end_friction = Some(direct_shear::DsEndFriction { mu: p.end_friction, lateral_ratio: 1.0 });
+    }
+    s
+}
+
+/// The contact law of `p` on a scenario's law `c`: kn and ks times `p.stiffness_scale`, μ, and
+/// the contact candidates (cohesion, rolling resistance, Hertz; the scenario's own cohesion and
+/// rolling resistance are replaced, off where `p` has none). Shared by the direct shear and the
+/// wall diagnoses, so a candidate means the same law in both.
+pub fn apply_contact(c: &mut ContactLawSpec, p: &Params) {
     let (kn, ks) = (c.kn() * p.stiffness_scale, c.ks() * p.stiffness_scale);
     c.set_kn_ks_mu(kn, ks, p.mu);
     c.cohesion =
@@ -653,10 +664,6 @@ pub fn perturbed_spec(
     if p.hertz_f_ref > 0.0 {
         c.normal = NormalSpec::hertz(kn, p.hertz_f_ref / kn);
     }
-    if p.end_friction > 0.0 {
-        s.end_friction = Some(direct_shear::DsEndFriction { mu: p.end_friction, lateral_ratio: 1.0 });
-    }
-    s
 }
 
 /// Runs one single-stress spec and returns its curve (mm, kPa).
@@ -798,8 +805,18 @@ fn count_of(z: &[f64; NF]) -> usize {
     z.iter().filter(|v| v.is_finite()).count()
 }
 
+/// Held-out improvement ΔL = Σ (z_a² − z_b²) over the residuals both define (finite), and its
+/// standard error with respect to the noise: a unit (1 sd) change of the recording moves ΔL by
+/// 2 (z_a − z_b), so SE = 2·sqrt(Σ (z_a − z_b)²).
+pub(crate) fn paired_gain(za: &[f64], zb: &[f64]) -> (f64, f64) {
+    let pairs = || za.iter().zip(zb).filter(|(a, b)| a.is_finite() && b.is_finite());
+    let md: f64 = pairs().map(|(a, b)| a * a - b * b).sum();
+    let se = 2.0 * pairs().map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    (md, se)
+}
+
 /// Golden-section minimisation on [a, b]; returns every evaluated (x, f).
-fn golden<F>(mut a: f64, mut b: f64, iters: usize, mut f: F) -> Result<Vec<(f64, f64)>, DiagnoseError>
+pub(crate) fn golden<F>(mut a: f64, mut b: f64, iters: usize, mut f: F) -> Result<Vec<(f64, f64)>, DiagnoseError>
 where
     F: FnMut(f64) -> Result<f64, DiagnoseError>,
 {
@@ -1252,16 +1269,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             cand.name()
         );
         let (lho, zho, _) = loss_cases(&[holdout], pc)?;
-        // Held-out improvement ΔL = Σ (z_b² − z_c²) and its standard error with respect to the noise:
-        // a unit (1 sd) change of the recording moves ΔL by 2 (z_b − z_c), so SE = 2·sqrt(Σ (z_b − z_c)²).
-        let pairs: Vec<(f64, f64)> = zb_all[holdout]
-            .iter()
-            .zip(&zho[0])
-            .filter(|(a, b)| a.is_finite() && b.is_finite())
-            .map(|(a, b)| (*a, *b))
-            .collect();
-        let md: f64 = pairs.iter().map(|(a, b)| a * a - b * b).sum();
-        let se = 2.0 * pairs.iter().map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let (md, se) = paired_gain(&zb_all[holdout], &zho[0]);
         let ln_n = (nfit.max(1) as f64).ln();
         let bic = [lb_fit + ln_n, lfit + 2.0 * ln_n];
         let (pname, unit) = cand.parameter();

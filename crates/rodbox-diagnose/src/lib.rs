@@ -59,13 +59,16 @@ pub mod rate;
 pub mod recording;
 mod report;
 pub mod wall_diagnose;
+pub mod wall_fit;
 pub mod wall_recording;
 
 pub use diagnose::{diagnose, Candidate, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis, Params};
 pub use features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
 pub use prove::{prove, Hidden, ProveConfig, ProveReport};
 pub use recording::{normal_stress_from_name, parse_recording, Recording, RecordingError};
-pub use wall_diagnose::{diagnose_wall, scenario_norm, WallDiagnoseConfig, WallDiagnosis, WallMismatch, WallRegionRow};
+pub use wall_diagnose::{
+    diagnose_wall, scenario_norm, WallDiagnoseConfig, WallDiagnosis, WallHoldout, WallMismatch, WallRegionRow,
+};
 pub use wall_recording::{parse_wall_recording, wall_features, WallFeatures, WallNorm, WallRecording};
 
 use std::path::{Path, PathBuf};

@@ -34,11 +34,16 @@
 //!    simulation / recording within 15 % of each other (a common factor: the force-to-K
 //!    normalisation γ, H, t, or the load cell, as much as the particles).
 //!
-//! Candidate physics is **not** fitted on wall recordings yet: `missing_physics` is
-//! `"not_diagnosed"` and `not_modelled` says so. The report is `diagnosis.json`, `diagnosis.md`
-//! and one SVG overlay of K against the wall displacement per recording ([`WallDiagnosis::write`]).
+//! 5. With recordings on both branches, candidate physics is fitted to one branch and validated
+//!    on the other ([`crate::wall_fit`]): `missing_physics` is `none` or the accepted candidate,
+//!    with the residuals of the final model beside the base model's. With one branch only there is
+//!    nothing to validate a fit on: `missing_physics` is `"not_diagnosed"` and `not_modelled`
+//!    says why.
+//!
+//! The report is `diagnosis.json`, `diagnosis.md` and one SVG overlay of K against the wall
+//! displacement per recording, with the final model where one was fitted ([`WallDiagnosis::write`]).
 
-use crate::diagnose::DiagnoseError;
+use crate::diagnose::{AlsoConsistent, Candidate, CandidateResult, DiagnoseError, Errors, FittedParameter};
 use crate::features::{noise_sd, running_mean};
 use crate::wall_recording::{wall_features, WallNorm, WallRecording, WALL_FEATURE_NAMES, WALL_FEATURE_UNITS};
 use rayon::prelude::*;
@@ -71,11 +76,81 @@ pub struct WallDiagnoseConfig {
     pub model_tolerance: f64,
     /// First packing seed of the realisations (default 1; realisation i uses `seed + i`).
     pub seed: u64,
+    /// Candidates fitted when there are recordings on both branches (default: wall friction,
+    /// cohesion, rolling resistance, Hertz contact; empty: locate the mismatch only).
+    #[serde(default = "default_wall_candidates")]
+    pub candidates: Vec<Candidate>,
+    /// The branch held out for validation (default passive).
+    #[serde(default)]
+    pub holdout: WallHoldout,
+    /// Fit μ to the fitted branch (default false: the scenario's μ, calibrated on direct shear;
+    /// see [`crate::wall_fit`]).
+    #[serde(default)]
+    pub calibrate_mu: bool,
+    /// μ search range of `calibrate_mu` (default [0.05, 1.5]).
+    #[serde(default = "default_mu_range")]
+    pub mu_range: [f64; 2],
+    /// Golden-section iterations of `calibrate_mu` (default 5).
+    #[serde(default = "default_golden_iters")]
+    pub golden_iters: usize,
+    /// μ factors around the calibrated μ at which candidates are fitted (`calibrate_mu` only;
+    /// default {0.85, 1, 1.15}).
+    #[serde(default = "default_mu_factors")]
+    pub mu_factors: Vec<f64>,
+    /// Evaluations of the golden-section refinement of a candidate's magnitude (default 4).
+    #[serde(default = "default_refine_iters")]
+    pub refine_iters: usize,
+    /// Δχ² of the magnitude interval before the reduced-chi-square scaling (default 4: 2 sd).
+    #[serde(default = "default_delta_chi2")]
+    pub interval_delta_chi2: f64,
+}
+
+/// The branch of the wall test held out for validation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallHoldout {
+    /// Fit the active branch, validate on the passive one.
+    #[default]
+    Passive,
+    /// Fit the passive branch, validate on the active one.
+    Active,
+}
+
+fn default_wall_candidates() -> Vec<Candidate> {
+    vec![Candidate::WallFriction, Candidate::Cohesion, Candidate::RollingResistance, Candidate::HertzContact]
+}
+fn default_mu_range() -> [f64; 2] {
+    [0.05, 1.5]
+}
+fn default_golden_iters() -> usize {
+    5
+}
+fn default_mu_factors() -> Vec<f64> {
+    vec![0.85, 1.0, 1.15]
+}
+fn default_refine_iters() -> usize {
+    4
+}
+fn default_delta_chi2() -> f64 {
+    4.0
 }
 
 impl Default for WallDiagnoseConfig {
     fn default() -> Self {
-        Self { scenario: WallTestSpec::default(), scatter_seeds: 3, model_tolerance: 0.02, seed: 1 }
+        Self {
+            scenario: WallTestSpec::default(),
+            scatter_seeds: 3,
+            model_tolerance: 0.02,
+            seed: 1,
+            candidates: default_wall_candidates(),
+            holdout: WallHoldout::default(),
+            calibrate_mu: false,
+            mu_range: default_mu_range(),
+            golden_iters: default_golden_iters(),
+            mu_factors: default_mu_factors(),
+            refine_iters: default_refine_iters(),
+            interval_delta_chi2: default_delta_chi2(),
+        }
     }
 }
 
@@ -145,6 +220,9 @@ pub struct WallCurveSet {
     pub realisations: Vec<WallCurve>,
     /// Packing seeds of the realisations.
     pub seeds: Vec<u64>,
+    /// The final model's curve (first packing seed) where candidates were fitted.
+    #[serde(default)]
+    pub final_model: Option<WallCurve>,
 }
 
 /// The result of [`diagnose_wall`].
@@ -158,8 +236,31 @@ pub struct WallDiagnosis {
     pub mismatch: Vec<WallMismatch>,
     /// Where the rig (wall drive, compliance, normalisation) is the likelier cause.
     pub rig_notes: Vec<String>,
-    /// Always `"not_diagnosed"`: candidate physics is not fitted on wall recordings yet.
+    /// `none`, the accepted candidate's name, or `"not_diagnosed"` where no candidate could be
+    /// fitted and validated (recordings on one branch only, or no candidates).
     pub missing_physics: String,
+    /// Recordings held out for validation (empty where nothing was fitted).
+    #[serde(default)]
+    pub heldout: Vec<String>,
+    /// μ of the base model (the scenario's, or fitted with `calibrate_mu`).
+    #[serde(default)]
+    pub base_mu: Option<FittedParameter>,
+    /// Candidate fits, best (lowest fitted loss) first.
+    #[serde(default)]
+    pub candidates: Vec<CandidateResult>,
+    /// Candidates as consistent with the data as the accepted one.
+    #[serde(default)]
+    pub also_consistent_with: Vec<AlsoConsistent>,
+    /// Parameters of the final model with intervals.
+    #[serde(default)]
+    pub fitted: Vec<FittedParameter>,
+    /// Losses (Σ z², one realisation per recording) of the base and final models on the fitted
+    /// and held-out recordings.
+    #[serde(default)]
+    pub errors: Option<Errors>,
+    /// Per-region residuals of the final model (one realisation, its evaluation sd).
+    #[serde(default)]
+    pub residuals_after: Vec<WallRegionRow>,
     /// What this diagnosis does not do.
     pub not_modelled: Vec<String>,
     /// Anything else a reader must know (branch readings, scenario notes).
@@ -186,7 +287,11 @@ pub fn branch_features(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
 }
 
 /// Noise sd of each region of a recording (order of [`WALL_FEATURE_NAMES`]): the robust scatter
-/// of K about its running mean ([`noise_sd`]) divided by √(samples averaged); the mobilisation
+/// of K about its running mean ([`noise_sd`]) divided by √(samples averaged); K0's also carries
+/// its sampling: the change of its mean if the next sample beyond its window (|u| ≤ 2 % of the
+/// travel) were in it, `|K_next − K0|/(n0 + 1)` — on a passive branch of a stiff backfill K climbs
+/// from 0.2 to 40 within that window, so K0 depends on how many samples it holds (one more
+/// sample made the simulator's own recording miss its realisations by 14 sd). The mobilisation
 /// displacement's is half the |u| range over which the running mean lies within 2 sd of its goal,
 /// at least one sample spacing.
 pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
@@ -211,7 +316,12 @@ pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
         (0.5 * (hi - lo)).max(spacing)
     };
     let (plateau_sd, peak_sd) = if active { (ext_sd, f64::NAN) } else { (f64::NAN, ext_sd) };
-    [s / n0.sqrt(), mob_sd, plateau_sd, peak_sd, s / nres.sqrt()]
+    let next = (0..n)
+        .filter(|&i| u[i].abs() > 0.02 * umax)
+        .min_by(|&a, &b| u[a].abs().total_cmp(&u[b].abs()))
+        .map_or(v[0], |i| k[i]);
+    let k0_sd = ((s * s) / n0 + ((next - v[0]) / (n0 + 1.0)).powi(2)).sqrt();
+    [k0_sd, mob_sd, plateau_sd, peak_sd, s / nres.sqrt()]
 }
 
 /// Median |Δu| between samples (mm), 0 for fewer than 2 samples.
@@ -266,7 +376,12 @@ fn height_lower_bound(spec: &WallTestSpec) -> f64 {
 }
 
 /// The scenario of realisation `seed` in the given branch, to a displacement of `umax_mm`.
-fn realisation_spec(base: &WallTestSpec, active: bool, umax_mm: f64, seed: u64) -> Result<WallTestSpec, DiagnoseError> {
+pub(crate) fn realisation_spec(
+    base: &WallTestSpec,
+    active: bool,
+    umax_mm: f64,
+    seed: u64,
+) -> Result<WallTestSpec, DiagnoseError> {
     let mut s = base.clone();
     s.mode = if active { WallMode::Active } else { WallMode::Passive };
     let ratio = 1e-3 * umax_mm / height_lower_bound(base);
@@ -298,7 +413,11 @@ fn realisation_spec(base: &WallTestSpec, active: bool, umax_mm: f64, seed: u64) 
 }
 
 /// One simulated branch: the curve (mm, K) cut at `umax_mm`, and the run's notes.
-fn simulate(spec: &WallTestSpec, umax_mm: f64, ctl: &Control) -> Result<(WallCurve, Vec<String>), DiagnoseError> {
+pub(crate) fn simulate(
+    spec: &WallTestSpec,
+    umax_mm: f64,
+    ctl: &Control,
+) -> Result<(WallCurve, Vec<String>), DiagnoseError> {
     if ctl.cancelled() {
         return Err(DiagnoseError::Cancelled);
     }
@@ -407,7 +526,7 @@ pub fn diagnose_wall(
         .map(|(spec, umax)| {
             let out = simulate(spec, *umax, ctl);
             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-            ctl.report(k as f64 / total as f64, "wall realisations");
+            ctl.report(0.3 * k as f64 / total as f64, "wall realisations");
             out
         })
         .collect::<Result<_, _>>()?;
@@ -428,6 +547,7 @@ pub fn diagnose_wall(
     let mut mismatch = Vec::new();
     let mut rig_notes = Vec::new();
     let mut curves = Vec::new();
+    let mut targets = Vec::new();
     for (r, &key) in recordings.iter().zip(&rec_key) {
         let (active, _) = keys[key];
         let mode = if active { "active" } else { "passive" };
@@ -438,6 +558,7 @@ pub fn diagnose_wall(
         let qk = quantum(&r.k);
         let qu2 = spacing(&r.u_mm).powi(2) + real.iter().map(|c| spacing(&c.u_mm)).fold(0.0f64, f64::max).powi(2);
         let mut zs = [f64::NAN; 5];
+        let mut sd_eval = [f64::NAN; 5];
         for j in 0..5 {
             if (active && j == 3) || (!active && j == 2) {
                 continue; // the other branch's extreme
@@ -453,6 +574,8 @@ pub fn diagnose_wall(
             let tol = cfg.model_tolerance * fr[j].abs();
             let nv = vals.len().max(1) as f64;
             let sd = (var * (1.0 + 1.0 / nv) + sdr[j].powi(2) + tol * tol + q2 / 12.0).sqrt();
+            // one realisation against the recording (another realisation): 2·var
+            sd_eval[j] = (2.0 * var + sdr[j].powi(2) + tol * tol + q2 / 12.0).sqrt();
             let diff = m - fr[j];
             let z = diff / sd;
             zs[j] = z;
@@ -530,7 +653,68 @@ pub fn diagnose_wall(
             recording: WallCurve { u_mm: r.u_mm.clone(), k: r.k.clone() },
             realisations: real.into_iter().cloned().collect(),
             seeds: seeds.clone(),
+            final_model: None,
         });
+        let ok = |x: f64| x.is_finite() && x > 0.0;
+        targets.push(crate::wall_fit::Target {
+            key,
+            active,
+            features: fr,
+            sd: std::array::from_fn(|j| if ok(sd_eval[j]) && fr[j].is_finite() { sd_eval[j] } else { f64::NAN }),
+        });
+    }
+    // 5. candidates, where both branches were recorded
+    let branches = (targets.iter().any(|t| t.active), targets.iter().any(|t| !t.active));
+    let mut not_modelled = Vec::new();
+    let fit = if cfg.candidates.is_empty() {
+        not_modelled.push(
+            "no candidates were asked for (candidates = []): the mismatch is located, nothing is named missing — \
+             this is not a verdict of \"none\""
+                .to_string(),
+        );
+        None
+    } else if !(branches.0 && branches.1) {
+        not_modelled.push(format!(
+            "candidate physics ({}) was not fitted: every recording is on the {} branch, so a fit would have nothing \
+             to be validated on; record the {} branch too (the fit uses one branch and holds the other out) — this \
+             is not a verdict of \"none\"",
+            cfg.candidates.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "),
+            if branches.0 { "active" } else { "passive" },
+            if branches.0 { "passive" } else { "active" },
+        ));
+        None
+    } else {
+        Some(crate::wall_fit::fit_wall(cfg, &keys, &targets, ctl)?)
+    };
+    not_modelled.push(
+        "not tested on the wall: end friction (the wall rig has no side-plate model) and the loading rate (no slower \
+         rerun yet)"
+            .to_string(),
+    );
+    let mut residuals_after = Vec::new();
+    if let Some(f) = &fit {
+        notes.extend(f.notes.iter().cloned());
+        for ((r, t), cs) in recordings.iter().zip(&targets).zip(curves.iter_mut()) {
+            let c = &f.final_curves[t.key];
+            cs.final_model = Some(c.clone());
+            let ff = if c.u_mm.is_empty() { [f64::NAN; 5] } else { branch_features(&c.u_mm, &c.k, t.active) };
+            for j in (0..5).filter(|&j| t.sd[j].is_finite()) {
+                let base = residuals.iter().find(|w| w.curve == r.name && w.region == WALL_FEATURE_NAMES[j]);
+                residuals_after.push(WallRegionRow {
+                    curve: r.name.clone(),
+                    mode: cs.mode.clone(),
+                    region: WALL_FEATURE_NAMES[j].into(),
+                    unit: WALL_FEATURE_UNITS[j].into(),
+                    recording: t.features[j],
+                    recording_sd: base.map_or(f64::NAN, |w| w.recording_sd),
+                    simulation: ff[j],
+                    simulation_sd: base.map_or(f64::NAN, |w| w.simulation_sd),
+                    difference: ff[j] - t.features[j],
+                    sd: t.sd[j],
+                    z: (ff[j] - t.features[j]) / t.sd[j],
+                });
+            }
+        }
     }
     ctl.report(1.0, "done");
     Ok(WallDiagnosis {
@@ -538,17 +722,19 @@ pub fn diagnose_wall(
         residuals,
         mismatch,
         rig_notes,
-        missing_physics: "not_diagnosed".into(),
-        not_modelled: vec![
-            "candidate fitting on wall recordings is not implemented yet: no candidate physics (cohesion, rolling \
-             resistance, wall friction, end friction, Hertz contact, size dispersion, rate) was fitted or tested, \
-             so nothing is named missing — this is not a verdict of \"none\""
-                .into(),
-        ],
+        missing_physics: fit.as_ref().map_or("not_diagnosed".to_string(), |f| f.missing_physics.clone()),
+        heldout: fit.as_ref().map_or(Vec::new(), |f| f.heldout.iter().map(|&i| recordings[i].name.clone()).collect()),
+        base_mu: fit.as_ref().map(|f| f.base_mu.clone()),
+        candidates: fit.as_ref().map_or(Vec::new(), |f| f.candidates.clone()),
+        also_consistent_with: fit.as_ref().map_or(Vec::new(), |f| f.also_consistent_with.clone()),
+        fitted: fit.as_ref().map_or(Vec::new(), |f| f.fitted.clone()),
+        errors: fit.as_ref().map(|f| f.errors),
+        residuals_after,
+        not_modelled,
         notes,
         scatter_seeds: ns,
         model_tolerance: cfg.model_tolerance,
-        simulations: total,
+        simulations: total + fit.as_ref().map_or(0, |f| f.simulations),
         wall_s: t0.elapsed().as_secs_f64(),
         curves,
     })
@@ -631,10 +817,100 @@ impl WallDiagnosis {
             "\nz = (simulation mean − recording) / sd, sd² = sd_sim²·(1 + 1/n) + sd_rec² + (tol·|rec|)² + q²/12 \
              (realisation scatter, recording noise, model-form tolerance, quantisation).\n",
         );
+        if !self.candidates.is_empty() {
+            s.push_str(&self.fit_markdown());
+        }
         if !self.notes.is_empty() {
             s.push_str("\n## Notes\n\n");
             for n in &self.notes {
                 let _ = writeln!(s, "* {n}");
+            }
+        }
+        s
+    }
+
+    /// The candidate part of the report: fits, verdict, losses before and after, the final
+    /// model's residuals.
+    fn fit_markdown(&self) -> String {
+        let mut s = String::from("\n## Candidate physics\n\n");
+        let _ = writeln!(
+            s,
+            "Fitted on the recordings not held out; held out for validation: {}. One packing realisation per \
+             recording and parameter point; z against the evaluation sd (2·sd_sim² + noise + tolerance + \
+             quantisation).\n",
+            self.heldout.join(", ")
+        );
+        if let Some(m) = &self.base_mu {
+            let iv = if m.interval[0].is_finite() {
+                format!(" [{:.4}, {:.4}]", m.interval[0], m.interval[1])
+            } else {
+                " (the scenario's, not fitted)".into()
+            };
+            let _ = writeln!(s, "Base model μ = {:.4}{iv}.\n", m.value);
+        }
+        s.push_str(
+            "| candidate | value | interval | μ | fitted loss | held-out loss | held-out gain ± se | BIC base → cand | \
+             accepted |\n|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for c in &self.candidates {
+            let _ = writeln!(
+                s,
+                "| {} ({}, {}) | {:.4} | [{:.4}, {:.4}] | {:.3} | {:.1} | {:.1} | {:.2} ± {:.2} | {:.1} → {:.1} | {} |",
+                c.name,
+                c.parameter,
+                c.unit,
+                c.value,
+                c.interval[0],
+                c.interval[1],
+                c.mu,
+                c.fitted_loss,
+                c.heldout_loss,
+                c.heldout_improvement,
+                c.heldout_se,
+                c.bic[0],
+                c.bic[1],
+                if c.accepted { "yes" } else { "no" }
+            );
+        }
+        if let Some(b) = self.candidates.first() {
+            for o in &b.indistinguishable_from {
+                let _ = writeln!(
+                    s,
+                    "\n* {} is indistinguishable from {} (loss difference {:.1} ± {:.1}); to separate them: {}",
+                    o.name, b.name, o.loss_difference, o.se, o.separating_test
+                );
+            }
+        }
+        if let Some(e) = &self.errors {
+            let _ = writeln!(
+                s,
+                "\n| set | n | before (base) | after ({}) |\n|---|---|---|---|\n| fitted | {} | {:.1} | {:.1} |\n| held \
+                 out | {} | {:.1} | {:.1} |",
+                self.missing_physics,
+                e.n_fitted,
+                e.fitted_before,
+                e.fitted_after,
+                e.n_heldout,
+                e.heldout_before,
+                e.heldout_after
+            );
+        }
+        if !self.residuals_after.is_empty() {
+            s.push_str("\n## Residuals by region, final model\n\n| curve | mode | region (unit) | recording | final model | difference | sd | z |\n|---|---|---|---|---|---|---|---|\n");
+            for r in &self.residuals_after {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} ({}) | {} | {} | {} | {} | {:+.2} |",
+                    r.curve,
+                    r.mode,
+                    r.region,
+                    r.unit,
+                    fmt_value(r.recording, &r.unit),
+                    fmt_value(r.simulation, &r.unit),
+                    fmt_value(r.difference, &r.unit),
+                    fmt_value(r.sd, &r.unit),
+                    r.z
+                );
             }
         }
         s
@@ -656,6 +932,13 @@ impl WallDiagnosis {
             .series(Series::line("recording", pts(&c.recording)));
             for (w, seed) in c.realisations.iter().zip(&c.seeds) {
                 chart = chart.series(Series::dashed(format!("base model, packing seed {seed}"), pts(w)));
+            }
+            if let Some(f) = &c.final_model {
+                let seed = c.seeds.first().copied().unwrap_or(0);
+                chart = chart.series(Series::line(
+                    format!("final model ({}), packing seed {seed}", self.missing_physics),
+                    pts(f),
+                ));
             }
             let stem = c.name.trim_end_matches(".csv").replace(['/', '\\'], "_");
             chart.save(dir.join(format!("{stem}_k.svg")))?;

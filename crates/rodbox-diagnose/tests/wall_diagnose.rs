@@ -92,7 +92,7 @@ fn own_recording_on_another_packing_matches_everywhere() {
     let fx = fixture();
     let d = &fx.diagnosis;
     assert_eq!(d.missing_physics, "not_diagnosed");
-    assert!(d.not_modelled.iter().any(|n| n.contains("not implemented")), "{:?}", d.not_modelled);
+    assert!(d.not_modelled.iter().any(|n| n.contains("active branch")), "{:?}", d.not_modelled);
     assert_eq!(d.simulations, 3, "two recordings of one branch and travel share the 3 realisations");
     let rows: Vec<_> = d.residuals.iter().filter(|r| r.curve == fx.clean.name).collect();
     let regions: Vec<&str> = rows.iter().map(|r| r.region.as_str()).collect();
