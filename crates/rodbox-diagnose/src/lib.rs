@@ -44,11 +44,12 @@
 //!    peak position that stays wrong is reported as a likely rig-description mismatch.
 //! 6. **Report** ([`Diagnosis`]): JSON, Markdown, SVG overlays of recording, base and final model.
 //!
-//! **Retaining wall** ([`wall_diagnose`]): the first step only, locating the mismatch. Each wall
-//! recording ([`wall_recording`]) is compared region by region (K0, mobilisation displacement,
-//! active plateau or passive peak, residual) with the base model's packing realisations through the
-//! same standardised residuals, with rig notes; candidate physics is not fitted on wall
-//! recordings yet (`missing_physics = "not_diagnosed"`).
+//! **Retaining wall** ([`wall_diagnose`], [`wall_fit`]): each wall recording ([`wall_recording`])
+//! is compared region by region (K0, mobilisation displacement, active plateau or passive peak,
+//! residual) with the base model's packing realisations through the same standardised residuals,
+//! with rig notes; given recordings on both branches, candidates are fitted to one and validated
+//! on the other with the same acceptance rule (with one branch only, `missing_physics =
+//! "not_diagnosed"`).
 //!
 //! [`prove::prove`] checks the whole chain on synthetic recordings with a concealed effect.
 
