@@ -169,6 +169,22 @@ fn one() -> f64 {
 }
 
 impl Params {
+    /// The bits of every field: a key for memoising the (deterministic) simulations.
+    pub fn bits(&self) -> [u64; 9] {
+        [
+            self.mu,
+            self.cohesion_f0,
+            self.rolling_mu_r,
+            self.wall_friction,
+            self.speed_factor,
+            self.end_friction,
+            self.hertz_f_ref,
+            self.dispersion,
+            self.stiffness_scale,
+        ]
+        .map(f64::to_bits)
+    }
+
     /// The base model: friction `mu`, the scenario's wall friction, nothing else added.
     pub fn base(mu: f64, wall_friction: f64) -> Self {
         Self {
@@ -440,6 +456,67 @@ pub struct Indistinguishable {
 }
 
 impl CandidateResult {
+    /// The fit of `cand` at `pc`, not yet judged: its magnitude, interval (also the profile part),
+    /// losses, held-out gain `(Σ Δz², SE)` and BIC `[base, candidate]`.
+    pub fn new(
+        cand: Candidate,
+        pc: &Params,
+        interval: [f64; 2],
+        fitted_loss: f64,
+        heldout_loss: f64,
+        gain: (f64, f64),
+        bic: [f64; 2],
+    ) -> Self {
+        let grid = cand.default_grid();
+        let value = cand.magnitude(pc);
+        let (parameter, unit) = cand.parameter();
+        Self {
+            name: cand.name().into(),
+            parameter: parameter.into(),
+            unit: unit.into(),
+            value,
+            interval,
+            mu: pc.mu,
+            stiffness_scale: pc.stiffness_scale,
+            at_grid_edge: (value - grid[0]).abs() < 1e-12 || (value - grid[grid.len() - 1]).abs() < 1e-12,
+            fitted_loss,
+            heldout_loss,
+            heldout_improvement: gain.0,
+            heldout_se: gain.1,
+            bic,
+            accepted: false,
+            indistinguishable_from: Vec::new(),
+            interval_profile: interval,
+            interval_seed_estimates: Vec::new(),
+            refined_2d: false,
+        }
+    }
+
+    /// One row of the candidates' Markdown table (the kn/ks-scale column where `stiffness`):
+    /// candidate (parameter, unit), value, interval, μ, [scale,] fitted loss, held-out loss,
+    /// held-out gain ± SE, BIC base → candidate, accepted.
+    pub fn markdown_row(&self, stiffness: bool) -> String {
+        format!(
+            "| {} ({}, {}) | {:.4}{} | [{:.4}, {:.4}] | {:.3} |{} {:.1} | {:.1} | {:.2} ± {:.2} | {:.1} → {:.1} | {} |",
+            self.name,
+            self.parameter,
+            self.unit,
+            self.value,
+            if self.at_grid_edge { " (grid edge)" } else { "" },
+            self.interval[0],
+            self.interval[1],
+            self.mu,
+            if stiffness { format!(" {:.3} |", self.stiffness_scale) } else { String::new() },
+            self.fitted_loss,
+            self.heldout_loss,
+            self.heldout_improvement,
+            self.heldout_se,
+            self.bic[0],
+            self.bic[1],
+            if self.accepted { "yes" } else { "no" }
+        )
+    }
+
     /// The acceptance rule: the held-out loss improves by more than 2 SE and the BIC agrees.
     pub fn passes_acceptance(&self) -> bool {
         self.heldout_improvement > 2.0 * self.heldout_se && self.heldout_improvement > 0.0 && self.bic[1] < self.bic[0]
@@ -700,18 +777,7 @@ struct Engine<'a> {
 type MemoKey = (usize, u64, [u64; 9]);
 
 fn memo_key(case: usize, p: &Params, seed: u64) -> MemoKey {
-    let f = [
-        p.mu,
-        p.cohesion_f0,
-        p.rolling_mu_r,
-        p.wall_friction,
-        p.speed_factor,
-        p.end_friction,
-        p.hertz_f_ref,
-        p.dispersion,
-        p.stiffness_scale,
-    ];
-    (case, seed, f.map(f64::to_bits))
+    (case, seed, p.bits())
 }
 
 impl Engine<'_> {
@@ -1254,7 +1320,6 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                  bounds: Vec<(f64, f64)>,
                  mu_at: Vec<(f64, f64)>|
      -> Result<Fit, DiagnoseError> {
-        let grid = cand.default_grid();
         let mbest = cand.magnitude(&pc);
         let (lfit, zfit_c, _) = loss_cases(&fit_idx, pc)?;
         // `pc` is the fit, the best point evaluated: no point counts as better than its loss
@@ -1272,28 +1337,8 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         let (md, se) = paired_gain(&zb_all[holdout], &zho[0]);
         let ln_n = (nfit.max(1) as f64).ln();
         let bic = [lb_fit + ln_n, lfit + 2.0 * ln_n];
-        let (pname, unit) = cand.parameter();
         Ok((
-            CandidateResult {
-                name: cand.name().into(),
-                parameter: pname.into(),
-                unit: unit.into(),
-                value: mbest,
-                interval,
-                mu: pc.mu,
-                stiffness_scale: pc.stiffness_scale,
-                at_grid_edge: (mbest - grid[0]).abs() < 1e-12 || (mbest - grid[grid.len() - 1]).abs() < 1e-12,
-                fitted_loss: lfit,
-                heldout_loss: lho,
-                heldout_improvement: md,
-                heldout_se: se,
-                bic,
-                accepted: false,
-                indistinguishable_from: Vec::new(),
-                interval_profile: interval,
-                interval_seed_estimates: Vec::new(),
-                refined_2d: false,
-            },
+            CandidateResult::new(cand, &pc, interval, lfit, lho, (md, se), bic),
             pc,
             cand,
             zfit_c.into_iter().chain(zho).collect::<Vec<[f64; NF]>>(),

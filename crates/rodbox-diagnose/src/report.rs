@@ -110,25 +110,7 @@ impl Diagnosis {
         }
         s.push_str("\n## Candidates (ranked by fitted-set loss)\n\n| candidate | value | interval | μ | kn/ks scale | fitted loss | held-out loss | held-out gain ± se | BIC base → cand | accepted |\n|---|---|---|---|---|---|---|---|---|---|\n");
         for c in &self.candidates {
-            let _ = writeln!(
-                s,
-                "| {} ({}) | {:.4}{} | [{:.4}, {:.4}] | {:.3} | {:.3} | {:.1} | {:.1} | {:.2} ± {:.2} | {:.1} → {:.1} | {} |",
-                c.name,
-                c.parameter,
-                c.value,
-                if c.at_grid_edge { " (grid edge)" } else { "" },
-                c.interval[0],
-                c.interval[1],
-                c.mu,
-                c.stiffness_scale,
-                c.fitted_loss,
-                c.heldout_loss,
-                c.heldout_improvement,
-                c.heldout_se,
-                c.bic[0],
-                c.bic[1],
-                if c.accepted { "yes" } else { "no" }
-            );
+            let _ = writeln!(s, "{}", c.markdown_row(true));
         }
         for nm in &self.not_modelled {
             let _ = writeln!(s, "| {} | — | — | — | — | — | — | — | — | {} |", nm.name, nm.reason);

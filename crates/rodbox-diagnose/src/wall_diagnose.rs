@@ -853,24 +853,7 @@ impl WallDiagnosis {
              accepted |\n|---|---|---|---|---|---|---|---|---|\n",
         );
         for c in &self.candidates {
-            let _ = writeln!(
-                s,
-                "| {} ({}, {}) | {:.4} | [{:.4}, {:.4}] | {:.3} | {:.1} | {:.1} | {:.2} ± {:.2} | {:.1} → {:.1} | {} |",
-                c.name,
-                c.parameter,
-                c.unit,
-                c.value,
-                c.interval[0],
-                c.interval[1],
-                c.mu,
-                c.fitted_loss,
-                c.heldout_loss,
-                c.heldout_improvement,
-                c.heldout_se,
-                c.bic[0],
-                c.bic[1],
-                if c.accepted { "yes" } else { "no" }
-            );
+            let _ = writeln!(s, "{}", c.markdown_row(false));
         }
         if let Some(b) = self.candidates.first() {
             for o in &b.indistinguishable_from {

@@ -119,26 +119,11 @@ struct Evaluator<'a> {
     count: AtomicUsize,
 }
 
-fn bits(p: &Params) -> [u64; 9] {
-    [
-        p.mu,
-        p.cohesion_f0,
-        p.rolling_mu_r,
-        p.wall_friction,
-        p.speed_factor,
-        p.end_friction,
-        p.hertz_f_ref,
-        p.dispersion,
-        p.stiffness_scale,
-    ]
-    .map(f64::to_bits)
-}
-
 impl Evaluator<'_> {
     /// The curve of key `k` at `p` (one realisation; an empty curve where the rig lost a rod or
     /// blew up: an infinitely bad fit, not a reason to stop).
     fn curve(&self, k: usize, p: &Params) -> Result<WallCurve, DiagnoseError> {
-        let id = (k, bits(p));
+        let id = (k, p.bits());
         if let Some(c) = self.memo.lock().expect("memo").get(&id) {
             return Ok(c.clone());
         }
@@ -275,29 +260,9 @@ pub(crate) fn fit_wall(
         let pc = Params { mu: mu_best, ..pb }.with(cand, mbest);
         let zc_fit = ev.z(&fitted, &[pc])?.remove(0);
         let zc_ho = ev.z(&heldout, &[pc])?.remove(0);
-        let (md, se) = paired_gain(&zb_ho, &zc_ho);
-        let (pname, unit) = cand.parameter();
+        let bic = [lb_fit + k_base * ln_n, lfit + (k_base + 1.0) * ln_n];
         results.push((
-            CandidateResult {
-                name: cand.name().into(),
-                parameter: pname.into(),
-                unit: unit.into(),
-                value: mbest,
-                interval,
-                mu: pc.mu,
-                stiffness_scale: 1.0,
-                at_grid_edge: mbest == grid[0] || mbest == grid[grid.len() - 1],
-                fitted_loss: lfit,
-                heldout_loss: loss(&zc_ho),
-                heldout_improvement: md,
-                heldout_se: se,
-                bic: [lb_fit + k_base * ln_n, lfit + (k_base + 1.0) * ln_n],
-                accepted: false,
-                indistinguishable_from: Vec::new(),
-                interval_profile: interval,
-                interval_seed_estimates: Vec::new(),
-                refined_2d: false,
-            },
+            CandidateResult::new(cand, &pc, interval, lfit, loss(&zc_ho), paired_gain(&zb_ho, &zc_ho), bic),
             pc,
             cand,
             zc_fit.into_iter().chain(zc_ho).collect(),
