@@ -99,7 +99,7 @@ pub struct ProveConfig {
 }
 
 /// The full proof (`rodbox prove`, `just prove`), sized to run in 30–50 min on 2 shared cores
-/// (measured v4: 3218 s wall, 3142 s CPU on shared cores, release, docs/diagnosis.md): the
+/// (measured v5: 2199 s wall, 2960 s CPU, 4472 simulations, release, docs/diagnosis.md): the
 /// reduced rig of [`ProveConfig::quick`] (1 mm gap, short consolidation), 3 normal stresses
 /// (27.24, 108.96, 217.93 kPa; 108.96 held out), 3 mm of shear, every candidate of
 /// [`crate::Candidate::all`] on its plausible grid with μ factors {0.75, 0.95, 1.15} (μ profiled
