@@ -12,8 +12,9 @@
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rodbox_diagnose::wall_diagnose::{diagnose_wall, WallDiagnoseConfig};
+use rodbox_diagnose::wall_fit::wall_spec_with;
 use rodbox_diagnose::wall_recording::{parse_wall_recording, WallNorm, WallRecording};
-use rodbox_diagnose::Candidate;
+use rodbox_diagnose::{Candidate, Params};
 use rodbox_scenarios::wall::{self, BackfillPacking, WallMode, WallTestSpec};
 use rodbox_scenarios::Control;
 
@@ -31,9 +32,14 @@ fn small_wall() -> WallTestSpec {
 /// One recording of `mode` with wall friction `mu_wall` on jitter seed 1000, 1 % noise on the
 /// wall force, read back through the reader with the run's own γ, H, t.
 fn record(mode: WallMode, mu_wall: f64, noise_seed: u64) -> WallRecording {
-    let mut spec = small_wall();
+    let mu = small_wall().model.material.contact.mu();
+    record_with(mode, &Params::base(mu, mu_wall), noise_seed)
+}
+
+/// The same with any hidden parameters `p`.
+fn record_with(mode: WallMode, p: &Params, noise_seed: u64) -> WallRecording {
+    let mut spec = wall_spec_with(&small_wall(), p).expect("spec");
     spec.mode = mode;
-    spec.wall_friction = mu_wall;
     spec.initial_jitter_m = 1e-4 * spec.diameter;
     spec.jitter_seed = 1000;
     let r = wall::run(&spec, &Control::default()).expect("recording run");
@@ -54,7 +60,7 @@ fn record(mode: WallMode, mu_wall: f64, noise_seed: u64) -> WallRecording {
         height_m: r.height_m,
         thickness_m: spec.model.material.thickness,
     };
-    let name = format!("{}_{mu_wall}.csv", if mode == WallMode::Active { "active" } else { "passive" });
+    let name = format!("{}_{noise_seed}.csv", if mode == WallMode::Active { "active" } else { "passive" });
     parse_wall_recording(&text, &name, Some(&norm), &[]).expect("read back")
 }
 
@@ -111,4 +117,20 @@ fn one_branch_only_is_not_diagnosed_and_says_why() {
         "{:?}",
         d.not_modelled
     );
+}
+
+/// Probe (not a check; `cargo test --release -p rodbox-diagnose --test wall_fit -- --ignored`):
+/// a concealed contact cohesion f0 = 5 N on the same wall, diagnosed with wall friction, cohesion
+/// and rolling resistance as candidates.
+#[test]
+#[ignore = "probe"]
+fn concealed_cohesion_probe() {
+    let t0 = std::time::Instant::now();
+    let mu = small_wall().model.material.contact.mu();
+    let p = Params::base(mu, 0.0).with(Candidate::Cohesion, 5.0);
+    let recs = [record_with(WallMode::Active, &p, 11), record_with(WallMode::Passive, &p, 12)];
+    let mut cfg = config();
+    cfg.candidates.push(Candidate::RollingResistance);
+    let d = diagnose_wall(&cfg, &recs, &Control::default()).expect("diagnosis");
+    println!("{:.1} s\n{}", t0.elapsed().as_secs_f64(), d.to_markdown());
 }
