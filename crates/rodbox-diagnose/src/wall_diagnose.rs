@@ -559,6 +559,7 @@ pub fn diagnose_wall(
         let qu2 = spacing(&r.u_mm).powi(2) + real.iter().map(|c| spacing(&c.u_mm)).fold(0.0f64, f64::max).powi(2);
         let mut zs = [f64::NAN; 5];
         let mut sd_eval = [f64::NAN; 5];
+        let mut var_sim = [f64::NAN; 5];
         for j in 0..5 {
             if (active && j == 3) || (!active && j == 2) {
                 continue; // the other branch's extreme
@@ -576,6 +577,7 @@ pub fn diagnose_wall(
             let sd = (var * (1.0 + 1.0 / nv) + sdr[j].powi(2) + tol * tol + q2 / 12.0).sqrt();
             // one realisation against the recording (another realisation): 2·var
             sd_eval[j] = (2.0 * var + sdr[j].powi(2) + tol * tol + q2 / 12.0).sqrt();
+            var_sim[j] = var;
             let diff = m - fr[j];
             let z = diff / sd;
             zs[j] = z;
@@ -661,6 +663,7 @@ pub fn diagnose_wall(
             active,
             features: fr,
             sd: std::array::from_fn(|j| if ok(sd_eval[j]) && fr[j].is_finite() { sd_eval[j] } else { f64::NAN }),
+            var_sim,
         });
     }
     // 5. candidates, where both branches were recorded
@@ -694,11 +697,12 @@ pub fn diagnose_wall(
     let mut residuals_after = Vec::new();
     if let Some(f) = &fit {
         notes.extend(f.notes.iter().cloned());
-        for ((r, t), cs) in recordings.iter().zip(&targets).zip(curves.iter_mut()) {
+        for (ti, ((r, t), cs)) in recordings.iter().zip(&targets).zip(curves.iter_mut()).enumerate() {
             let c = &f.final_curves[t.key];
             cs.final_model = Some(c.clone());
             let ff = if c.u_mm.is_empty() { [f64::NAN; 5] } else { branch_features(&c.u_mm, &c.k, t.active) };
-            for j in (0..5).filter(|&j| t.sd[j].is_finite()) {
+            let sd = f.sd[ti];
+            for j in (0..5).filter(|&j| sd[j].is_finite()) {
                 let base = residuals.iter().find(|w| w.curve == r.name && w.region == WALL_FEATURE_NAMES[j]);
                 residuals_after.push(WallRegionRow {
                     curve: r.name.clone(),
@@ -710,8 +714,8 @@ pub fn diagnose_wall(
                     simulation: ff[j],
                     simulation_sd: base.map_or(f64::NAN, |w| w.simulation_sd),
                     difference: ff[j] - t.features[j],
-                    sd: t.sd[j],
-                    z: (ff[j] - t.features[j]) / t.sd[j],
+                    sd: sd[j],
+                    z: (ff[j] - t.features[j]) / sd[j],
                 });
             }
         }

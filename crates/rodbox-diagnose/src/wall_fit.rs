@@ -24,6 +24,12 @@
 //!   (Δχ² scaled by the reduced chi-square, at least the grid's resolution). End friction is not in
 //!   the wall rig's model; size dispersion only where the backfill has a dispersion parameter
 //!   (random or deposited packings).
+//! * **Scatter at the fit**: the best candidate's fitted point is run on every scatter seed, and
+//!   where its realisations scatter more than the base model's, that variance replaces the base's
+//!   in every sd; all candidates and the base are then scored again with it (from the memoised
+//!   curves). A concealed cohesion made adhesive rods pull the wall, a regime that scatters far
+//!   more than the base model (plateau sd 0.01 at the base): with the base's sd its fit had a
+//!   loss of 999 on 4 regions and an interval over the whole grid.
 //! * **Acceptance**: [`CandidateResult::passes_acceptance`], the direct shear rule: the held-out
 //!   loss improves by more than 2 SE and the BIC agrees; otherwise `none`.
 
@@ -50,6 +56,8 @@ pub(crate) struct Target {
     pub features: [f64; 5],
     /// sd of one evaluation's residual per region (NaN: the region is not compared).
     pub sd: [f64; 5],
+    /// The base model's realisation variance per region (its part `2·var` of `sd²`).
+    pub var_sim: [f64; 5],
 }
 
 /// What the fit adds to a wall diagnosis.
@@ -64,6 +72,8 @@ pub(crate) struct WallFit {
     pub errors: Errors,
     /// The final model's curve per key (one realisation).
     pub final_curves: Vec<WallCurve>,
+    /// The sd of each recording's regions the verdict used (see [`fit_wall`]).
+    pub sd: Vec<[f64; 5]>,
     pub simulations: usize,
     pub notes: Vec<String>,
 }
@@ -108,7 +118,7 @@ pub fn wall_supports(spec: &WallTestSpec, c: Candidate) -> Result<(), &'static s
     }
 }
 
-type Key = (usize, [u64; 9]);
+type Key = (usize, u64, [u64; 9]);
 
 struct Evaluator<'a> {
     cfg: &'a WallDiagnoseConfig,
@@ -120,15 +130,15 @@ struct Evaluator<'a> {
 }
 
 impl Evaluator<'_> {
-    /// The curve of key `k` at `p` (one realisation; an empty curve where the rig lost a rod or
-    /// blew up: an infinitely bad fit, not a reason to stop).
-    fn curve(&self, k: usize, p: &Params) -> Result<WallCurve, DiagnoseError> {
-        let id = (k, p.bits());
+    /// The curve of key `k` at `p` on packing seed `seed` (an empty curve where the rig lost a rod
+    /// or blew up: an infinitely bad fit, not a reason to stop).
+    fn curve(&self, k: usize, p: &Params, seed: u64) -> Result<WallCurve, DiagnoseError> {
+        let id = (k, seed, p.bits());
         if let Some(c) = self.memo.lock().expect("memo").get(&id) {
             return Ok(c.clone());
         }
         let (active, umax) = self.keys[k];
-        let spec = realisation_spec(&wall_spec_with(&self.cfg.scenario, p)?, active, umax, self.cfg.seed)?;
+        let spec = realisation_spec(&wall_spec_with(&self.cfg.scenario, p)?, active, umax, seed)?;
         let c = match simulate(&spec, umax, self.ctl) {
             Ok((c, _)) => c,
             Err(DiagnoseError::Scenario(ScenarioError::Sim(
@@ -141,26 +151,29 @@ impl Evaluator<'_> {
         Ok(c)
     }
 
-    /// z of every region of the recordings `set` at each of `points` (parallel over points and
-    /// keys, collected in order).
-    fn z(&self, set: &[usize], points: &[Params]) -> Result<Vec<Vec<f64>>, DiagnoseError> {
+    /// Region values of key `k` at `p` on packing seed `seed` (+∞ where the run failed).
+    fn features(&self, k: usize, p: &Params, seed: u64) -> Result<[f64; 5], DiagnoseError> {
+        let c = self.curve(k, p, seed)?;
+        Ok(if c.u_mm.is_empty() { [f64::INFINITY; 5] } else { branch_features(&c.u_mm, &c.k, self.keys[k].0) })
+    }
+
+    /// z of every region of the recordings `set` at each of `points` against the sd `sd` (one
+    /// per target), on the first scatter seed (parallel over points and keys, collected in order).
+    fn z(&self, set: &[usize], points: &[Params], sd: &[[f64; 5]]) -> Result<Vec<Vec<f64>>, DiagnoseError> {
         let mut ks: Vec<usize> = set.iter().map(|&i| self.targets[i].key).collect();
         ks.sort_unstable();
         ks.dedup();
         let jobs: Vec<(usize, Params)> = points.iter().flat_map(|p| ks.iter().map(move |&k| (k, *p))).collect();
-        let curves: Vec<WallCurve> = jobs.par_iter().map(|(k, p)| self.curve(*k, p)).collect::<Result<_, _>>()?;
+        let feats: Vec<[f64; 5]> =
+            jobs.par_iter().map(|(k, p)| self.features(*k, p, self.cfg.seed)).collect::<Result<_, _>>()?;
         Ok((0..points.len())
             .map(|pi| {
                 set.iter()
                     .flat_map(|&i| {
                         let t = &self.targets[i];
-                        let c = &curves[pi * ks.len() + ks.iter().position(|&k| k == t.key).expect("key")];
-                        let f = if c.u_mm.is_empty() {
-                            [f64::INFINITY; 5]
-                        } else {
-                            branch_features(&c.u_mm, &c.k, t.active)
-                        };
-                        (0..5).filter(|&j| t.sd[j].is_finite()).map(move |j| (f[j] - t.features[j]) / t.sd[j])
+                        let f = feats[pi * ks.len() + ks.iter().position(|&k| k == t.key).expect("key")];
+                        let s = sd[i];
+                        (0..5).filter(move |&j| s[j].is_finite()).map(move |j| (f[j] - t.features[j]) / s[j])
                     })
                     .collect()
             })
@@ -173,6 +186,9 @@ fn loss(z: &[f64]) -> f64 {
     z.iter().filter(|v| !v.is_nan()).map(|v| v * v).sum()
 }
 
+/// One candidate's fit.
+type Scored = (CandidateResult, Params, Candidate, Vec<f64>);
+
 /// Fits the candidates of `cfg` to the recordings `targets` (see the module docs).
 pub(crate) fn fit_wall(
     cfg: &WallDiagnoseConfig,
@@ -184,10 +200,11 @@ pub(crate) fn fit_wall(
     let heldout: Vec<usize> = (0..targets.len()).filter(|&i| targets[i].active == held_active).collect();
     let fitted: Vec<usize> = (0..targets.len()).filter(|&i| targets[i].active != held_active).collect();
     let ev = Evaluator { cfg, keys, targets, ctl, memo: Mutex::new(HashMap::new()), count: AtomicUsize::new(0) };
+    let sd0: Vec<[f64; 5]> = targets.iter().map(|t| t.sd).collect();
     let mut notes = Vec::new();
     let mu0 = cfg.scenario.model.material.contact.mu();
     let p0 = Params::base(mu0, cfg.scenario.wall_friction);
-    let lf = |p: Params| -> Result<f64, DiagnoseError> { Ok(loss(&ev.z(&fitted, &[p])?[0])) };
+    let lf = |p: Params| -> Result<f64, DiagnoseError> { Ok(loss(&ev.z(&fitted, &[p], &sd0)?[0])) };
     // 1. base model
     ctl.report(0.3, "wall fit: base model");
     let (pb, base_mu) = if cfg.calibrate_mu {
@@ -202,15 +219,9 @@ pub(crate) fn fit_wall(
         ));
         (p0, FittedParameter { name: "mu".into(), value: mu0, interval: [f64::NAN, f64::NAN], unit: "-".into() })
     };
-    let zb_fit = ev.z(&fitted, &[pb])?.remove(0);
-    let zb_ho = ev.z(&heldout, &[pb])?.remove(0);
-    let (lb_fit, lb_ho) = (loss(&zb_fit), loss(&zb_ho));
-    let nfit = zb_fit.iter().filter(|v| v.is_finite()).count();
     let k_base = if cfg.calibrate_mu { 1.0 } else { 0.0 };
-    let ln_n = (nfit.max(1) as f64).ln();
-    let dof = (nfit as f64 - k_base - 1.0).max(1.0);
     let factors: Vec<f64> = if cfg.calibrate_mu { cfg.mu_factors.clone() } else { vec![1.0] };
-    // 2. candidates
+    // 2. candidates: the grid × μ factors, then golden section on the magnitude (with the base's sd)
     let cands: Vec<Candidate> = cfg
         .candidates
         .iter()
@@ -223,53 +234,113 @@ pub(crate) fn fit_wall(
             }
         })
         .collect();
-    // (result, parameters, z fitted + held out)
-    let mut results: Vec<(CandidateResult, Params, Candidate, Vec<f64>)> = Vec::new();
+    let mut evaluated: Vec<(Candidate, Vec<Params>)> = Vec::new();
     for (ci, &cand) in cands.iter().enumerate() {
-        ctl.report(0.3 + 0.6 * ci as f64 / cands.len().max(1) as f64, &format!("wall fit: {}", cand.name()));
+        ctl.report(0.3 + 0.55 * ci as f64 / cands.len().max(1) as f64, &format!("wall fit: {}", cand.name()));
         let grid = cand.default_grid();
-        let pts: Vec<Params> = grid
+        let mut pts: Vec<Params> = grid
             .iter()
             .flat_map(|&m| {
                 factors.iter().map(move |&f| Params { mu: (pb.mu * f).clamp(0.01, 2.0), ..pb }.with(cand, m))
             })
             .collect();
-        let zs = ev.z(&fitted, &pts)?;
-        // profile: the best evaluated μ at each magnitude
-        let mut prof: Vec<(f64, f64)> = Vec::new();
-        let mut mu_at: Vec<f64> = Vec::new();
-        for (gi, &m) in grid.iter().enumerate() {
-            let (k, l) = (0..factors.len())
-                .map(|k| (k, loss(&zs[gi * factors.len() + k])))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .expect("factors");
-            prof.push((m, l));
-            mu_at.push(pts[gi * factors.len() + k].mu);
-        }
-        let gi = prof.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).map(|(i, _)| i).unwrap_or(0);
+        let ls: Vec<f64> = ev.z(&fitted, &pts, &sd0)?.iter().map(|z| loss(z)).collect();
+        let bi = (0..pts.len()).min_by(|&a, &b| ls[a].total_cmp(&ls[b])).unwrap_or(0);
+        let gi = bi / factors.len();
         let (lo, hi) = (grid[gi.saturating_sub(1)], grid[(gi + 1).min(grid.len() - 1)]);
-        let mu_g = mu_at[gi];
+        let mu_g = pts[bi].mu;
         if cfg.refine_iters > 0 && hi > lo {
             let more = golden(lo.ln(), hi.ln(), cfg.refine_iters.saturating_sub(2), |x| {
                 lf(Params { mu: mu_g, ..pb }.with(cand, x.exp()))
             })?;
-            prof.extend(more.into_iter().map(|(x, l)| (x.exp(), l)));
+            pts.extend(more.into_iter().map(|(x, _)| Params { mu: mu_g, ..pb }.with(cand, x.exp())));
         }
-        let (mbest, lfit, interval) = profile_interval(prof.clone(), &[], dof, cfg.interval_delta_chi2);
-        let mu_best = grid.iter().position(|&g| g == mbest).map_or(mu_g, |i| mu_at[i]);
-        let pc = Params { mu: mu_best, ..pb }.with(cand, mbest);
-        let zc_fit = ev.z(&fitted, &[pc])?.remove(0);
-        let zc_ho = ev.z(&heldout, &[pc])?.remove(0);
-        let bic = [lb_fit + k_base * ln_n, lfit + (k_base + 1.0) * ln_n];
-        results.push((
-            CandidateResult::new(cand, &pc, interval, lfit, loss(&zc_ho), paired_gain(&zb_ho, &zc_ho), bic),
-            pc,
-            cand,
-            zc_fit.into_iter().chain(zc_ho).collect(),
-        ));
+        evaluated.push((cand, pts));
     }
-    results.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
-    // 3. indistinguishable from the best: total losses within 2 SE
+    // 3. score every candidate from its evaluated points against an sd (no new runs: memoised)
+    let score = |sd: &[[f64; 5]]| -> Result<(Vec<Scored>, [Vec<f64>; 2]), DiagnoseError> {
+        let zb_fit = ev.z(&fitted, &[pb], sd)?.remove(0);
+        let zb_ho = ev.z(&heldout, &[pb], sd)?.remove(0);
+        let lb_fit = loss(&zb_fit);
+        let nfit = zb_fit.iter().filter(|v| v.is_finite()).count();
+        let ln_n = (nfit.max(1) as f64).ln();
+        let dof = (nfit as f64 - k_base - 1.0).max(1.0);
+        let mut out = Vec::new();
+        for (cand, pts) in &evaluated {
+            let ls: Vec<f64> = ev.z(&fitted, pts, sd)?.iter().map(|z| loss(z)).collect();
+            // profile: the best evaluated point at each magnitude
+            let mut best: Vec<(f64, f64, Params)> = Vec::new();
+            for (p, &l) in pts.iter().zip(&ls) {
+                let m = cand.magnitude(p);
+                match best.iter_mut().find(|b| b.0 == m) {
+                    Some(b) if l < b.1 => *b = (m, l, *p),
+                    Some(_) => {}
+                    None => best.push((m, l, *p)),
+                }
+            }
+            let prof: Vec<(f64, f64)> = best.iter().map(|b| (b.0, b.1)).collect();
+            let (mbest, lfit, interval) = profile_interval(prof, &[], dof, cfg.interval_delta_chi2);
+            let pc = best.iter().find(|b| b.0 == mbest).map_or(pb, |b| b.2);
+            let zc_fit = ev.z(&fitted, &[pc], sd)?.remove(0);
+            let zc_ho = ev.z(&heldout, &[pc], sd)?.remove(0);
+            let bic = [lb_fit + k_base * ln_n, lfit + (k_base + 1.0) * ln_n];
+            out.push((
+                CandidateResult::new(*cand, &pc, interval, lfit, loss(&zc_ho), paired_gain(&zb_ho, &zc_ho), bic),
+                pc,
+                *cand,
+                zc_fit.into_iter().chain(zc_ho).collect(),
+            ));
+        }
+        out.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
+        Ok((out, [zb_fit, zb_ho]))
+    };
+    let (mut results, mut zb) = score(&sd0)?;
+    // 4. the scatter at the best candidate's fitted point
+    let mut sd = sd0.clone();
+    if let Some((best, pc, _, _)) = results.first() {
+        ctl.report(0.9, "wall fit: scatter at the fit");
+        let ns = cfg.scatter_seeds.max(2) as u64;
+        let jobs: Vec<(usize, u64)> = (0..keys.len()).flat_map(|k| (0..ns).map(move |s| (k, s))).collect();
+        let feats: Vec<[f64; 5]> =
+            jobs.par_iter().map(|&(k, s)| ev.features(k, pc, cfg.seed + s)).collect::<Result<_, _>>()?;
+        let mut raised = Vec::new();
+        for (i, t) in targets.iter().enumerate() {
+            for j in (0..5).filter(|&j| sd0[i][j].is_finite()) {
+                let v: Vec<f64> =
+                    (0..ns as usize).map(|s| feats[t.key * ns as usize + s][j]).filter(|x| x.is_finite()).collect();
+                if v.len() < 2 {
+                    continue;
+                }
+                let m = v.iter().sum::<f64>() / v.len() as f64;
+                let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+                let vb = if t.var_sim[j].is_finite() { t.var_sim[j] } else { 0.0 };
+                if var > vb {
+                    sd[i][j] = (sd0[i][j].powi(2) + 2.0 * (var - vb)).sqrt();
+                    if sd[i][j] > 1.5 * sd0[i][j] {
+                        raised.push(format!(
+                            "{} ×{:.1}",
+                            crate::wall_recording::WALL_FEATURE_NAMES[j],
+                            sd[i][j] / sd0[i][j]
+                        ));
+                    }
+                }
+            }
+        }
+        if sd != sd0 {
+            notes.push(format!(
+                "the best candidate's fit ({} {:.4}) scatters more between packing realisations than the base model; \
+                 its variance replaced the base's where larger, and every candidate was scored again with it{}",
+                best.name,
+                best.value,
+                if raised.is_empty() { String::new() } else { format!(" (sd raised: {})", raised.join(", ")) }
+            ));
+            (results, zb) = score(&sd)?;
+        }
+    }
+    let [zb_fit, zb_ho] = zb;
+    let (lb_fit, lb_ho) = (loss(&zb_fit), loss(&zb_ho));
+    let nfit = zb_fit.iter().filter(|v| v.is_finite()).count();
+    // 5. indistinguishable from the best: total losses within 2 SE
     if let Some(((best, _, cb, zb), rest)) = results.split_first_mut() {
         for (r, _, c, z) in rest.iter() {
             let (diff, se) = paired_gain(z, zb);
@@ -283,7 +354,7 @@ pub(crate) fn fit_wall(
             }
         }
     }
-    // 4. verdict
+    // 6. verdict
     let mut missing = "none".to_string();
     let mut pfinal = pb;
     let mut fitted_params = vec![base_mu.clone()];
@@ -310,9 +381,9 @@ pub(crate) fn fit_wall(
     }
     let candidates: Vec<CandidateResult> = results.iter().map(|r| r.0.clone()).collect();
     let also = also_consistent(&candidates);
-    let zf_fit = ev.z(&fitted, &[pfinal])?.remove(0);
-    let zf_ho = ev.z(&heldout, &[pfinal])?.remove(0);
-    let final_curves = (0..keys.len()).map(|k| ev.curve(k, &pfinal)).collect::<Result<Vec<_>, _>>()?;
+    let zf_fit = ev.z(&fitted, &[pfinal], &sd)?.remove(0);
+    let zf_ho = ev.z(&heldout, &[pfinal], &sd)?.remove(0);
+    let final_curves = (0..keys.len()).map(|k| ev.curve(k, &pfinal, cfg.seed)).collect::<Result<Vec<_>, _>>()?;
     ctl.report(0.95, "wall fit: done");
     Ok(WallFit {
         heldout,
@@ -330,6 +401,7 @@ pub(crate) fn fit_wall(
             n_heldout: zb_ho.iter().filter(|v| v.is_finite()).count(),
         },
         final_curves,
+        sd,
         simulations: ev.count.load(Ordering::Relaxed),
         notes,
     })
