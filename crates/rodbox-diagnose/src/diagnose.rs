@@ -1,6 +1,6 @@
 //! The diagnosis: base calibration, standardised region residuals, candidate physics, acceptance.
 
-use crate::features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
+use crate::features::{feature_sd, features, mean_var, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
 use crate::recording::Recording;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -1167,8 +1167,7 @@ pub fn realisation_interval(best: f64, profile: [f64; 2], estimates: &[f64]) -> 
         return profile;
     }
     l.push(best.ln());
-    let m = l.iter().sum::<f64>() / l.len() as f64;
-    let s = (l.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (l.len() - 1) as f64).sqrt();
+    let s = mean_var(&l).1.sqrt();
     let w = t975(l.len() - 1) * std::f64::consts::SQRT_2 * s;
     let (lb, lo, hi) = (best.ln(), profile[0].ln(), profile[1].ln());
     let dlo = ((lb - lo).max(0.0).powi(2) + w * w).sqrt();
@@ -1242,12 +1241,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         for j in 0..NF {
             // failed scatter runs (+∞) carry no scatter: the variance is over the others
             let vals: Vec<f64> = fs.iter().map(|f| f.values[j]).filter(|v| v.is_finite()).collect();
-            let m = vals.iter().sum::<f64>() / vals.len().max(1) as f64;
-            let var_sim = if vals.len() >= 2 {
-                vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64
-            } else {
-                f64::NAN
-            };
+            let (m, var_sim) = mean_var(&vals);
             let var_sim = if var_sim.is_finite() { var_sim } else { 0.0 };
             real_mean[c][j] = m;
             real_var[c][j] = var_sim;

@@ -53,6 +53,15 @@ pub struct Features {
     pub values: [f64; NF],
 }
 
+/// Mean (0 for no values) and sample variance (n − 1; NaN for fewer than two values) of `v`: the
+/// scatter of a feature over packing realisations, wherever the diagnoses need it.
+pub fn mean_var(v: &[f64]) -> (f64, f64) {
+    let m = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let var =
+        if v.len() >= 2 { v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64 } else { f64::NAN };
+    (m, var)
+}
+
 /// Running mean over a centred window of `w` samples (shrunk at the ends).
 pub fn running_mean(x: &[f64], w: usize) -> Vec<f64> {
     let h = w / 2;

@@ -44,7 +44,7 @@
 //! displacement per recording, with the final model where one was fitted ([`WallDiagnosis::write`]).
 
 use crate::diagnose::{AlsoConsistent, Candidate, CandidateResult, DiagnoseError, Errors, FittedParameter};
-use crate::features::{noise_sd, running_mean};
+use crate::features::{mean_var, noise_sd, running_mean};
 use crate::wall_recording::{wall_features, WallNorm, WallRecording, WALL_FEATURE_NAMES, WALL_FEATURE_UNITS};
 use rayon::prelude::*;
 use rodbox_plot::{Chart, Series};
@@ -565,12 +565,7 @@ pub fn diagnose_wall(
                 continue; // the other branch's extreme
             }
             let vals: Vec<f64> = fs.iter().map(|f| f[j]).filter(|v| v.is_finite()).collect();
-            let m = vals.iter().sum::<f64>() / vals.len().max(1) as f64;
-            let var = if vals.len() >= 2 {
-                vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (vals.len() - 1) as f64
-            } else {
-                f64::NAN
-            };
+            let (m, var) = mean_var(&vals);
             let q2 = if WALL_FEATURE_UNITS[j] == "mm" { qu2 } else { qk * qk };
             let tol = cfg.model_tolerance * fr[j].abs();
             let nv = vals.len().max(1) as f64;

@@ -37,6 +37,7 @@ use crate::diagnose::{
     also_consistent, apply_contact, golden, paired_gain, profile_interval, AlsoConsistent, Candidate, CandidateResult,
     DiagnoseError, Errors, FittedParameter, Indistinguishable, Params,
 };
+use crate::features::mean_var;
 use crate::wall_diagnose::{branch_features, realisation_spec, simulate, WallCurve, WallDiagnoseConfig, WallHoldout};
 use rayon::prelude::*;
 use rodbox_scenarios::wall::{BackfillPacking, WallTestSpec};
@@ -308,17 +309,17 @@ pub(crate) fn fit_wall(
             for j in (0..5).filter(|&j| sd0[i][j].is_finite()) {
                 let v: Vec<f64> =
                     (0..ns as usize).map(|s| feats[t.key * ns as usize + s][j]).filter(|x| x.is_finite()).collect();
-                if v.len() < 2 {
+                let (_, var) = mean_var(&v);
+                if var.is_nan() {
                     continue;
                 }
-                let m = v.iter().sum::<f64>() / v.len() as f64;
-                let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
                 let vb = if t.var_sim[j].is_finite() { t.var_sim[j] } else { 0.0 };
                 if var > vb {
                     sd[i][j] = (sd0[i][j].powi(2) + 2.0 * (var - vb)).sqrt();
                     if sd[i][j] > 1.5 * sd0[i][j] {
                         raised.push(format!(
-                            "{} ×{:.1}",
+                            "{} {} ×{:.1}",
+                            if t.active { "active" } else { "passive" },
                             crate::wall_recording::WALL_FEATURE_NAMES[j],
                             sd[i][j] / sd0[i][j]
                         ));
