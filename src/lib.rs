@@ -6,6 +6,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod input;
 pub mod output;
 pub mod shear_report;
 pub mod slurm;

@@ -20,15 +20,12 @@ pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
     Ok(())
 }
 
-/// The envelope of every result.json.
+/// The envelope of every result.json: the rodbox version beside the result's own fields (which
+/// include `partial` and `wall_s`).
 #[derive(Serialize)]
 pub struct Envelope<'a, T: Serialize> {
     /// rodbox version.
     pub rodbox_version: &'a str,
-    /// True when the run was interrupted.
-    pub partial: bool,
-    /// Wall-clock seconds.
-    pub wall_s: f64,
     /// The result (inputs echoed inside).
     #[serde(flatten)]
     pub result: &'a T,
@@ -48,13 +45,8 @@ pub fn write_scenario(dir: &Path, res: &ScenarioResult) -> Result<()> {
     }
 }
 
-fn envelope_json(res: &ScenarioResult, partial: bool, wall_s: f64) -> Result<String> {
-    Ok(serde_json::to_string_pretty(&Envelope {
-        rodbox_version: env!("CARGO_PKG_VERSION"),
-        partial,
-        wall_s,
-        result: res,
-    })?)
+fn envelope_json(res: &ScenarioResult) -> Result<String> {
+    Ok(serde_json::to_string_pretty(&Envelope { rodbox_version: env!("CARGO_PKG_VERSION"), result: res })?)
 }
 
 /// The K_h–dH/H chart of a wall test.
@@ -80,7 +72,7 @@ pub fn wall_chart(r: &WallTestResult, title: &str) -> Chart {
 }
 
 fn write_wall(dir: &Path, res: &ScenarioResult, r: &WallTestResult) -> Result<()> {
-    write_atomic(&dir.join("result.json"), &envelope_json(res, r.partial, r.wall_s)?)?;
+    write_atomic(&dir.join("result.json"), &envelope_json(res)?)?;
     let mut csv = String::from("branch,displacement_ratio,k_h,wall_force_n,resultant_height_ratio\n");
     for b in &r.branches {
         for row in &b.curve.rows {
@@ -196,15 +188,12 @@ pub fn packing_name(p: &rodbox_scenarios::wall::BackfillPacking) -> String {
 }
 
 fn write_shear(dir: &Path, res: &ScenarioResult, r: &DirectShearResult) -> Result<()> {
-    let v = serde_json::to_value(r)?;
-    let partial = v.get("partial").and_then(|p| p.as_bool()).unwrap_or(false);
-    let wall_s = v.get("wall_s").and_then(|p| p.as_f64()).unwrap_or(0.0);
-    write_atomic(&dir.join("result.json"), &envelope_json(res, partial, wall_s)?)?;
+    write_atomic(&dir.join("result.json"), &envelope_json(res)?)?;
     crate::shear_report::write(dir, r)
 }
 
 fn write_biaxial(dir: &Path, res: &ScenarioResult, r: &BiaxialResult) -> Result<()> {
-    write_atomic(&dir.join("result.json"), &envelope_json(res, r.partial, r.wall_s)?)?;
+    write_atomic(&dir.join("result.json"), &envelope_json(res)?)?;
     write_atomic(&dir.join("curves.csv"), &r.curve.to_csv())?;
     let eps: Vec<f64> = r.curve.column("axial_strain").unwrap_or_default();
     let col = |n: &str| r.curve.column(n).unwrap_or_default();

@@ -32,7 +32,8 @@ pub fn load(name: &str) -> Result<StudySpec> {
             format!("`{name}` is neither a built-in study (friction, stiffness, diameter, packing, all) nor a readable file")
         })?,
     };
-    let s: StudySpec = serde_json::from_str(&text).with_context(|| format!("in study `{name}`"))?;
+    let v = rodbox_scenarios::input::parse_value(&text).with_context(|| format!("in study `{name}`"))?;
+    let s: StudySpec = rodbox_scenarios::input::from_value_at(v, "").with_context(|| format!("in study `{name}`"))?;
     s.validate().with_context(|| format!("in study `{name}`"))?;
     Ok(s)
 }
@@ -85,10 +86,71 @@ pub struct Options {
     pub quiet: bool,
 }
 
-/// Runs (or resumes) a study and writes its outputs.
+/// An exclusive claim on a study folder: `DIR/.rodbox.lock` holds the owner's pid and is removed
+/// when the guard drops. A lock whose process is gone (killed with `kill -9`) is taken over, so
+/// resuming after a hard kill needs nothing by hand.
+pub struct FolderLock {
+    path: PathBuf,
+}
+
+/// Whether process `pid` is alive (Linux: `/proc/<pid>`; elsewhere assumed alive).
+fn process_alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new("/proc").join(pid.to_string()).exists()
+    } else {
+        true
+    }
+}
+
+impl FolderLock {
+    /// Claims `dir` (created if needed) or refuses, naming the process that holds it.
+    pub fn acquire(dir: &Path) -> Result<FolderLock> {
+        use std::io::Write;
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join(".rodbox.lock");
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    write!(f, "{}", std::process::id()).with_context(|| format!("writing {}", path.display()))?;
+                    return Ok(FolderLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                    match holder.trim().parse::<u32>() {
+                        Ok(pid) if pid != std::process::id() && process_alive(pid) => anyhow::bail!(
+                            "{} is in use by another rodbox (pid {pid}, lock file {}): wait for it to finish, or \
+                             choose another --out",
+                            dir.display(),
+                            path.display()
+                        ),
+                        _ => {
+                            eprintln!(
+                                "note: taking over the stale lock {} (holder `{}` is gone)",
+                                path.display(),
+                                holder.trim()
+                            );
+                            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
+                        }
+                    }
+                }
+                Err(e) => return Err(e).with_context(|| format!("cannot write into {}", dir.display())),
+            }
+        }
+        anyhow::bail!("could not lock {}", dir.display())
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Runs (or resumes) a study and writes its outputs. Refuses a folder another process is
+/// running a study in ([`FolderLock`]).
 pub fn run_study(study: &StudySpec, opts: &Options, ctl: &Control) -> Result<StudyOutput> {
     let runs = rodbox_study::plan(study)?;
-    std::fs::create_dir_all(&opts.out).with_context(|| format!("creating {}", opts.out.display()))?;
+    let _lock = FolderLock::acquire(&opts.out)?;
     write_atomic(&opts.out.join("study.spec.json"), &serde_json::to_string_pretty(study)?)?;
     let todo: Vec<&RunSpec> = runs.iter().filter(|r| read_result(&opts.out, &r.key).is_none()).collect();
     let t0 = std::time::Instant::now();

@@ -17,11 +17,15 @@ pub enum InputError {
         allowed: String,
     },
     /// Two particles overlap more than the tolerance at the start of a run.
-    #[error("particles {i} and {j} overlap by {overlap:.3e} m at start (tolerance {tolerance:.3e} m)")]
+    #[error(
+        "rods {} and {} (1-based, in input order: the data rows of a packing CSV) overlap by {overlap:.3e} m at start (tolerance {tolerance:.3e} m)",
+        i + 1,
+        j + 1
+    )]
     InitialOverlap {
-        /// First particle index.
+        /// First particle index (0-based; messages print it 1-based).
         i: usize,
-        /// Second particle index.
+        /// Second particle index (0-based).
         j: usize,
         /// Overlap (m).
         overlap: Real,
@@ -29,9 +33,12 @@ pub enum InputError {
         tolerance: Real,
     },
     /// A particle overlaps a wall more than the tolerance at the start of a run.
-    #[error("particle {particle} overlaps wall `{wall}` by {overlap:.3e} m at start (tolerance {tolerance:.3e} m)")]
+    #[error(
+        "rod {} (1-based, in input order: the data rows of a packing CSV) overlaps wall `{wall}` by {overlap:.3e} m at start (tolerance {tolerance:.3e} m)",
+        particle + 1
+    )]
     WallOverlap {
-        /// Particle index.
+        /// Particle index (0-based; messages print it 1-based).
         particle: usize,
         /// Wall name.
         wall: String,
@@ -87,6 +94,14 @@ pub fn check_range(field: &str, value: Real, lo: Real, hi: Real, unit: &str) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn particle_numbers_in_messages_are_1_based() {
+        let e = InputError::InitialOverlap { i: 0, j: 4, overlap: 1e-3, tolerance: 1e-4 };
+        assert!(e.to_string().starts_with("rods 1 and 5 (1-based"), "{e}");
+        let e = InputError::WallOverlap { particle: 2, wall: "floor".into(), overlap: 1e-3, tolerance: 1e-4 };
+        assert!(e.to_string().starts_with("rod 3 (1-based"), "{e}");
+    }
 
     #[test]
     fn messages_name_field_value_and_range() {

@@ -184,6 +184,7 @@ impl BiaxialSpec {
         check_positive("diameter", self.diameter, "m")?;
         count_in("columns", self.columns, 3, 100_000)?;
         count_in("layers", self.layers, 3, 100_000)?;
+        crate::limits::check_rods(&[("columns", self.columns), ("layers", self.layers)])?;
         check_range("confining_stress_pa", self.confining_stress_pa, 1e-3, 1e9, "Pa")?;
         check_range("axial_strain_rate", self.axial_strain_rate, 1e-9, 100.0, "1/s")?;
         if let Some(v) = self.axial_speed_m_per_s {

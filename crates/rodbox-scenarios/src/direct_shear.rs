@@ -432,6 +432,7 @@ fn check_disks(field: &str, d: &[Disk]) -> Result<(), ScenarioError> {
     if d.is_empty() {
         return Err(invalid(field, "no disks"));
     }
+    crate::limits::check_rods(&[(field, d.len())])?;
     for (k, disk) in d.iter().enumerate() {
         check_positive(&format!("{field}[{k}].radius"), disk.radius, "m")?;
         if !disk.pos.is_finite() {
@@ -459,6 +460,7 @@ impl DirectShearSpec {
                 if *layers < 2 {
                     return Err(invalid("packing.layers", "need at least 2 layers (one in each half)"));
                 }
+                crate::limits::check_rods(&[("packing.rods_per_layer", *rods_per_layer), ("packing.layers", *layers)])?;
             }
             DsPacking::Csv { path } => {
                 if path.trim().is_empty() {

@@ -22,6 +22,8 @@
 pub mod biaxial;
 pub mod common;
 pub mod direct_shear;
+pub mod input;
+pub mod limits;
 pub mod wall;
 
 pub use common::{Control, Curve, QuasiStatic, ScenarioError};

@@ -257,6 +257,7 @@ impl WallTestSpec {
             }
             .into());
         }
+        crate::limits::check_rods(&[("columns", self.columns), ("layers", self.layers)])?;
         check_positive("active_speed_m_per_s", self.active_speed_m_per_s, "m/s")?;
         check_positive("passive_speed_m_per_s", self.passive_speed_m_per_s, "m/s")?;
         check_range("active_max_ratio", self.active_max_ratio, 1e-5, 0.5, "")?;
@@ -278,6 +279,9 @@ impl WallTestSpec {
             .into());
         }
         self.packing.validate(self.diameter)?;
+        if let BackfillPacking::Disks { disks } = &self.packing {
+            check_disks_in_box(disks, self.columns as Real * self.diameter)?;
+        }
         Ok(())
     }
 }
@@ -306,6 +310,34 @@ impl BackfillPacking {
         }
         Ok(())
     }
+}
+
+/// Refuses given disks that are not finite or lie outside the box `0 ≤ x ≤ width`, `y ≥ 0` (the
+/// box is `columns × diameter` wide). A rod may touch a wall by up to a quarter of its radius, as a
+/// settled rod pressed against it does.
+fn check_disks_in_box(disks: &[Disk], width: Real) -> Result<(), InputError> {
+    crate::limits::check_rods(&[("packing.disks (count)", disks.len())])?;
+    for (k, d) in disks.iter().enumerate() {
+        let field = format!("packing.disks[{k}] (rod {} in file order)", k + 1);
+        check_positive(&format!("{field}.radius"), d.radius, "m")?;
+        if !d.pos.is_finite() {
+            return Err(InputError::Invalid { field, message: format!("position {} is not finite", d.pos) });
+        }
+        let slack = 0.25 * d.radius;
+        let inside =
+            d.pos.x - d.radius >= -slack && d.pos.x + d.radius <= width + slack && d.pos.y - d.radius >= -slack;
+        if !inside {
+            return Err(InputError::Invalid {
+                field,
+                message: format!(
+                    "the rod at x = {:.6} m, y = {:.6} m (radius {:.6} m) lies outside the box 0 ≤ x ≤ {width:.6} m \
+                     (columns × diameter), y ≥ 0 m",
+                    d.pos.x, d.pos.y, d.radius
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// One loading branch.

@@ -105,6 +105,11 @@ fn yes() -> bool {
     true
 }
 
+/// The first pair of indices `(a, b)`, `a < b`, whose values are equal.
+fn first_repeat<T: PartialEq>(v: &[T]) -> Option<(usize, usize)> {
+    (1..v.len()).find_map(|b| v[..b].iter().position(|x| *x == v[b]).map(|a| (a, b)))
+}
+
 impl StudySpec {
     /// Checks the study.
     pub fn validate(&self) -> Result<(), StudyError> {
@@ -125,6 +130,18 @@ impl StudySpec {
                     format!("{v} is outside the allowed range for {}", self.parameter.label()),
                 );
             }
+        }
+        if let Some((a, b)) = first_repeat(&self.values) {
+            return bad(
+                &format!("values[{b}]"),
+                format!(
+                    "{} repeats values[{a}]: each grid value is run once (a repeat would count one run as two)",
+                    self.values[b]
+                ),
+            );
+        }
+        if let Some((a, b)) = first_repeat(&self.seeds) {
+            return bad(&format!("seeds[{b}]"), format!("seed {} repeats seeds[{a}]", self.seeds[b]));
         }
         if !self.ordered && !self.random {
             return bad("ordered", "at least one of `ordered` and `random` must be true".into());
@@ -553,6 +570,17 @@ mod tests {
         assert!((runs[0].wall.model.material.contact.mu() - 15.9_f64.to_radians().tan()).abs() < 1e-12);
         // the plan is deterministic
         assert_eq!(plan(&study(Parameter::FrictionDeg, vec![15.9, 20.9])).unwrap(), runs);
+    }
+
+    #[test]
+    fn repeated_grid_values_and_seeds_are_refused() {
+        let e = study(Parameter::FrictionDeg, vec![20.9, 15.9, 20.9]).validate().unwrap_err().to_string();
+        assert!(e.contains("values[2]") && e.contains("values[0]") && e.contains("20.9"), "{e}");
+        let mut s = study(Parameter::FrictionDeg, vec![20.9]);
+        s.seeds = vec![1, 2, 1];
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("seeds[2]") && e.contains("seeds[0]"), "{e}");
+        assert!(study(Parameter::FrictionDeg, vec![15.9, 20.9]).validate().is_ok());
     }
 
     #[test]

@@ -1,0 +1,174 @@
+//! `rodbox diagnose` and `rodbox prove`.
+
+use super::common::{prepare_out, progress_control};
+use anyhow::{Context, Result};
+use rodbox_scenarios::ScenarioSpec;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `rodbox diagnose`.
+#[derive(clap::Args)]
+pub struct DiagnoseArgs {
+    /// The test the recordings come from (a direct_shear or retaining_wall scenario file).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Recording CSV (one per normal stress; `sigma_<Pa>.csv` names give the stress).
+    #[arg(long, required = true)]
+    recording: Vec<PathBuf>,
+    /// Packing CSV per recording (e.g. settled positions), in the same order.
+    #[arg(long)]
+    packing: Vec<PathBuf>,
+    /// Normal stress (kPa) when the file name does not give it.
+    #[arg(long, allow_hyphen_values = true)]
+    normal_stress_kpa: Option<f64>,
+    /// Column mapping `quantity=HEADER` (direct shear: shear_displacement, shear_stress,
+    /// vertical_displacement; wall: wall_displacement, wall_force, k).
+    #[arg(long)]
+    column: Vec<String>,
+    /// Also calibrate kn and ks (one common scale, ratio kept) with μ in the base calibration
+    /// (off by default: see docs/diagnosis.md, "Base calibration").
+    #[arg(long)]
+    fit_stiffness: bool,
+    /// Output folder.
+    #[arg(long, default_value = "results/diagnosis")]
+    out: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Runs `rodbox diagnose`.
+pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
+    if let Some(s) = a.normal_stress_kpa {
+        rodbox_core::check_positive("--normal-stress-kpa", s, "kPa")?;
+    }
+    for p in a.recording.iter().chain(&a.packing) {
+        anyhow::ensure!(p.is_file(), "{}: no such file (given as --recording or --packing)", p.display());
+    }
+    match rodbox::input::read_scenario(&a.scenario)? {
+        ScenarioSpec::DirectShear(ds) => {
+            prepare_out(&a.out)?;
+            direct_shear(ds, a)
+        }
+        ScenarioSpec::RetainingWall(ws) => {
+            anyhow::ensure!(
+                a.packing.is_empty() && a.normal_stress_kpa.is_none() && !a.fit_stiffness,
+                "--packing, --normal-stress-kpa and --fit-stiffness apply to direct shear recordings, not to the wall test"
+            );
+            prepare_out(&a.out)?;
+            wall(ws, a)
+        }
+        ScenarioSpec::Biaxial(_) => anyhow::bail!(
+            "{}: diagnose needs a direct_shear or retaining_wall scenario (not biaxial)",
+            a.scenario.display()
+        ),
+    }
+}
+
+fn direct_shear(ds: rodbox_scenarios::direct_shear::DirectShearSpec, a: DiagnoseArgs) -> Result<()> {
+    anyhow::ensure!(
+        a.packing.is_empty() || a.packing.len() == a.recording.len(),
+        "give one --packing per --recording ({} packings for {} recordings)",
+        a.packing.len(),
+        a.recording.len()
+    );
+    let cfg = rodbox_diagnose::DiagnoseConfig {
+        scenario: ds,
+        stiffness_evals: if a.fit_stiffness { 16 } else { 0 },
+        ..Default::default()
+    };
+    let packs: Vec<Option<PathBuf>> =
+        if a.packing.is_empty() { vec![None; a.recording.len()] } else { a.packing.into_iter().map(Some).collect() };
+    let (ctl, pb) = progress_control(a.quiet, "diagnose");
+    let d = rodbox_diagnose::diagnose_files(&cfg, &a.recording, &packs, a.normal_stress_kpa, &a.column, &a.out, &ctl)?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    println!(
+        "{}missing physics: {}; wrote {}",
+        super::common::partial_mark(ctl.cancelled()),
+        d.missing_physics,
+        a.out.join("diagnosis.md").display()
+    );
+    Ok(())
+}
+
+fn wall(ws: rodbox_scenarios::wall::WallTestSpec, a: DiagnoseArgs) -> Result<()> {
+    let cfg = rodbox_diagnose::WallDiagnoseConfig { scenario: ws, ..Default::default() };
+    let (ctl, pb) = progress_control(a.quiet, "diagnose wall");
+    // a force column needs K = 2F/(γ·H²·t): γ and H of the scenario's settled backfill
+    let mut norm = None;
+    let mut recs = Vec::new();
+    for p in &a.recording {
+        let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+        let name = p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let r = match rodbox_diagnose::parse_wall_recording(&text, &name, norm.as_ref(), &a.column) {
+            Ok(r) => r,
+            // only the missing normalisation is worth a settling run; other errors stand
+            Err(rodbox_diagnose::RecordingError::NeedsNorm { .. }) if norm.is_none() => {
+                norm = Some(rodbox_diagnose::scenario_norm(&cfg.scenario, cfg.seed, &ctl)?);
+                rodbox_diagnose::parse_wall_recording(&text, &name, norm.as_ref(), &a.column)?
+            }
+            Err(e) => return Err(e.into()),
+        };
+        recs.push(r);
+    }
+    let d = rodbox_diagnose::diagnose_wall(&cfg, &recs, &ctl)?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    d.write(&a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    println!(
+        "{}wall test: {} of {} regions beyond |z| 2 over {} recording(s), {} rig note(s); missing physics: {}; wrote {}",
+        super::common::partial_mark(ctl.cancelled()),
+        d.mismatch.len(),
+        d.residuals.len(),
+        d.recordings.len(),
+        d.rig_notes.len(),
+        d.missing_physics,
+        a.out.join("diagnosis.md").display()
+    );
+    Ok(())
+}
+
+/// Arguments of `rodbox prove`.
+#[derive(clap::Args)]
+pub struct ProveArgs {
+    /// Reduced proof (2 normal stresses, 2 mm, 3 cases).
+    #[arg(long)]
+    quick: bool,
+    /// Output folder.
+    #[arg(long, default_value = "results/prove")]
+    out: PathBuf,
+    /// Diagnose only this case of the proof (from 1; repeatable); the others are still generated,
+    /// so its draws and noise are the whole proof's.
+    #[arg(long = "case")]
+    cases: Vec<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Runs `rodbox prove`.
+pub fn prove(a: ProveArgs) -> Result<()> {
+    let mut cfg = if a.quick { rodbox_diagnose::ProveConfig::quick() } else { rodbox_diagnose::ProveConfig::default() };
+    cfg.only_cases = a.cases;
+    prepare_out(&a.out)?;
+    let (ctl, pb) = progress_control(a.quiet, "prove");
+    let rep = rodbox_diagnose::prove(&cfg, &ctl)?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    write_proof(&a.out, &rep)?;
+    println!("{}{}", super::common::partial_mark(ctl.cancelled()), rep.to_markdown());
+    Ok(())
+}
+
+fn write_proof(out: &Path, rep: &rodbox_diagnose::ProveReport) -> Result<()> {
+    rodbox::output::write_atomic(&out.join("prove.md"), &rep.to_markdown())?;
+    rodbox::output::write_atomic(&out.join("prove.json"), &serde_json::to_string_pretty(rep)?)?;
+    // each blind diagnosis in full (diagnosis.json/.md and the overlays), to see why a case failed
+    for (c, d) in rep.cases.iter().zip(&rep.diagnoses) {
+        d.write(&out.join(format!("case_{}", c.case)))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,7 @@
+//! The subcommands of the `rodbox` binary, one module each; `common` holds what they share.
+
+pub mod bench;
+pub mod common;
+pub mod diagnose;
+pub mod run;
+pub mod study;
