@@ -9,11 +9,18 @@
 //!   the rodbox engine itself to relax overlaps (so the packing is in contact equilibrium with the
 //!   same law the run will use);
 //! * [`parse_csv`]: positions and radii imaged from real rods (`x_m,y_m,radius_m`, or with an `id`
-//!   column, or in mm by header).
+//!   column, or in mm by header), refusing non-finite numbers, non-positive radii and rods that
+//!   overlap by more than 10 % of a radius, each refusal naming the CSV line ([`csv_io`]); the
+//!   CSV syntax layer ([`csv_table`]) is shared with the recording readers of rodbox-diagnose.
 //!
 //! Porosity is always reported with its definition: for lattices the exact value of the infinite
 //! lattice, for random packings `1 - Σπr²/A_box` of the packing box.
 #![warn(missing_docs)]
+
+pub mod csv_io;
+pub mod csv_table;
+
+pub use csv_io::{parse_csv, read_packing_csv, PackingCsv, PackingCsvError, MAX_OVERLAP_FRACTION};
 
 use rand::{Rng, SeedableRng};
 use rodbox_core::{check_positive, check_range, Disk, InputError, Real, Vec2};
@@ -31,14 +38,9 @@ pub enum PackingError {
     /// The engine failed while relaxing the packing.
     #[error("packing relaxation failed: {0}")]
     Sim(#[from] rodbox_sim::SimError),
-    /// A CSV line could not be read.
-    #[error("line {line}: {message}")]
-    Csv {
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong.
-        message: String,
-    },
+    /// A packing CSV is refused.
+    #[error(transparent)]
+    Csv(#[from] PackingCsvError),
 }
 
 /// Exact interior porosity of the hexagonal (triangular) lattice of touching equal disks.
@@ -301,69 +303,6 @@ pub fn box_walls(w: Real, h: Real) -> Vec<WallSpec> {
         WallSpec::fixed("right", Vec2::new(w, 0.0), Vec2::new(w, h)),
         WallSpec::fixed("lid", Vec2::new(0.0, h), Vec2::new(w, h)),
     ]
-}
-
-/// Reads disks from CSV text with a header naming `x`, `y` and `radius` (or `diameter`) columns,
-/// with unit suffixes `_m` or `_mm` (e.g. `id,x_m,y_m,radius_m`); other columns are ignored.
-pub fn parse_csv(text: &str) -> Result<Vec<Disk>, PackingError> {
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let (_, header) = lines.next().ok_or(PackingError::Csv { line: 1, message: "empty file".into() })?;
-    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_lowercase()).collect();
-    let find = |names: &[&str]| -> Option<(usize, Real)> {
-        for (k, c) in cols.iter().enumerate() {
-            for n in names {
-                if c == &format!("{n}_m") || c == *n {
-                    return Some((k, 1.0));
-                }
-                if c == &format!("{n}_mm") {
-                    return Some((k, 1e-3));
-                }
-            }
-        }
-        None
-    };
-    let missing = |what: &str| PackingError::Csv {
-        line: 1,
-        message: format!("no `{what}` column (expected e.g. `{what}_m` or `{what}_mm`) in header `{header}`"),
-    };
-    let (cx, sx) = find(&["x"]).ok_or_else(|| missing("x"))?;
-    let (cy, sy) = find(&["y"]).ok_or_else(|| missing("y"))?;
-    let (cr, sr) = match find(&["radius", "r"]) {
-        Some(c) => c,
-        None => {
-            let (k, s) = find(&["diameter", "d"]).ok_or_else(|| missing("radius"))?;
-            (k, 0.5 * s)
-        }
-    };
-    let mut disks = Vec::new();
-    for (ln, l) in lines {
-        let f: Vec<&str> = l.split(',').map(|s| s.trim()).collect();
-        let get = |k: usize, s: Real, name: &str| -> Result<Real, PackingError> {
-            let v: Real = f
-                .get(k)
-                .ok_or(PackingError::Csv { line: ln + 1, message: format!("missing column `{name}`") })?
-                .parse()
-                .map_err(|_| PackingError::Csv {
-                    line: ln + 1,
-                    message: format!("`{}` is not a number in column `{name}`", f.get(k).unwrap_or(&"")),
-                })?;
-            if !v.is_finite() {
-                return Err(PackingError::Csv {
-                    line: ln + 1,
-                    message: format!("non-finite value in column `{name}`"),
-                });
-            }
-            Ok(v * s)
-        };
-        let x = get(cx, sx, &cols[cx])?;
-        let y = get(cy, sy, &cols[cy])?;
-        let r = get(cr, sr, &cols[cr])?;
-        if r <= 0.0 {
-            return Err(PackingError::Csv { line: ln + 1, message: format!("radius {r} m must be > 0") });
-        }
-        disks.push(Disk::at_rest(Vec2::new(x, y), r));
-    }
-    Ok(disks)
 }
 
 #[cfg(test)]
