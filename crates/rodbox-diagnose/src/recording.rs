@@ -7,9 +7,30 @@
 //! `vertical_displacement_mm`; a unit may also be written in brackets, `tau [kPa]` or `tau (kPa)`.
 //! Other labs' names are mapped by overrides `quantity=HEADER` (quantity one of
 //! `shear_displacement`, `shear_stress`, `vertical_displacement`). Everything is converted to mm
-//! and kPa. Errors name the column.
+//! and kPa. Errors name the file, the line (as a text editor numbers it), the column and the value.
+//!
+//! The CSV syntax (byte-order mark, CRLF, quoted headers and cells, `#` comments, ragged rows,
+//! duplicate column names) is read by [`rodbox_packing::csv_table`], shared with the packing
+//! reader. Every number read must be finite. The shear displacement is the abscissa of every
+//! feature and of the comparison with the simulation, so it must grow with the test: a value may
+//! fall back below the largest one before it by at most [`ABSCISSA_FALLBACK_TOLERANCE`] of the
+//! column's largest magnitude. Measured displacements carry noise: the shared LAMMPS example
+//! falls back by up to 0.26 mm (4.3 % of its 6 mm travel) and repeats values (0.01 mm
+//! quantisation), and `rodbox prove` makes its recordings the same way, so a strictly increasing
+//! abscissa would refuse real recordings. The noise grows with the displacement, hence a scale of
+//! the largest magnitude rather than the range of a file that may start mid-test. Rows in reverse
+//! order, two tests in one file or a cyclic test fall back by far more and are refused, naming
+//! both lines; a fall within the tolerance (one swapped pair of neighbouring rows, a repeated
+//! row) cannot be told from noise and is accepted.
 
+use rodbox_packing::csv_table::{
+    parse_finite, read_table, show_header, CsvRow, CsvTable, CsvTableError, NumberProblem,
+};
 use serde::{Deserialize, Serialize};
+
+/// How far (as a fraction of the column's largest magnitude) a recording's abscissa may fall back
+/// below the largest value before it: noise, not a test that goes back.
+pub const ABSCISSA_FALLBACK_TOLERANCE: f64 = 0.10;
 
 /// Errors of the recording reader; each names the file and, where one is at fault, the column.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -64,7 +85,7 @@ pub enum RecordingError {
         column: String,
     },
     /// A cell is not a number.
-    #[error("{file}: line {line}, column `{column}`: `{text}` is not a number")]
+    #[error("{file}: line {line}, column `{column}`: `{text}` is not a number (allowed: a finite decimal number)")]
     BadNumber {
         /// File name.
         file: String,
@@ -75,7 +96,53 @@ pub enum RecordingError {
         /// The cell text.
         text: String,
     },
-    /// A row has fewer cells than the header.
+    /// A cell is NaN or an infinity (or a literal beyond the `f64` range, such as `1e400`).
+    #[error("{file}: line {line}, column `{column}`: `{text}` is not finite (NaN and infinities are refused; allowed: a finite number)")]
+    NonFinite {
+        /// File name.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// The column header.
+        column: String,
+        /// The cell text.
+        text: String,
+    },
+    /// The abscissa goes back by more than [`ABSCISSA_FALLBACK_TOLERANCE`] of its largest magnitude.
+    #[error(
+        "{file}: column `{column}`: {quantity} {value} at line {line} falls back from {peak} at line {peak_line}, \
+         by more than {} % of the column's largest magnitude {scale} (allowed: a {quantity} that grows with the \
+         test, noise up to that tolerance); sort the rows or split the file into one test each",
+        ABSCISSA_FALLBACK_TOLERANCE * 100.0
+    )]
+    NotMonotonic {
+        /// File name.
+        file: String,
+        /// The column header.
+        column: String,
+        /// What must grow, e.g. `shear displacement` or `|wall displacement|`.
+        quantity: &'static str,
+        /// 1-based line of the value that falls back.
+        line: usize,
+        /// That value, as read (in the column's unit; a magnitude where `quantity` says so).
+        value: f64,
+        /// 1-based line of the largest value before it.
+        peak_line: usize,
+        /// The largest value before it.
+        peak: f64,
+        /// The column's largest magnitude.
+        scale: f64,
+    },
+    /// The file is not a table: no header, a header without rows, duplicate column names, bad
+    /// CSV syntax.
+    #[error("{file}: {source}")]
+    Table {
+        /// File name.
+        file: String,
+        /// What is wrong.
+        source: CsvTableError,
+    },
+    /// A row has another number of cells than the header.
     #[error("{file}: line {line} has {found} cells, the header has {expected}")]
     RaggedRow {
         /// File name.
@@ -217,9 +284,9 @@ pub fn parse_recording(
     overrides: &[String],
 ) -> Result<Recording, RecordingError> {
     let file = name.to_string();
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let (_, header) = lines.next().ok_or(RecordingError::Empty { file: file.clone() })?;
-    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+    let table = read_csv(text, &file)?;
+    let cols = &table.header;
+    let header = show_header(cols);
     let mut chosen: Vec<(Quantity, usize)> = Vec::new();
     for o in overrides {
         let (q, h) = o.split_once('=').ok_or_else(|| RecordingError::BadOverride {
@@ -235,7 +302,7 @@ pub fn parse_recording(
         let k = cols.iter().position(|c| c == h.trim()).ok_or_else(|| RecordingError::BadOverride {
             file: file.clone(),
             spec: o.clone(),
-            message: format!("no column `{}` in header `{header}`", h.trim()),
+            message: format!("no column `{}` in header {header}", h.trim()),
         })?;
         chosen.push((q, k));
     }
@@ -249,7 +316,7 @@ pub fn parse_recording(
                 return Err(RecordingError::MissingColumn {
                     file: file.clone(),
                     quantity: q.key().into(),
-                    header: header.to_string(),
+                    header: header.clone(),
                 });
             }
             return Ok(None);
@@ -274,15 +341,18 @@ pub fn parse_recording(
     };
     let mut rec =
         Recording { name: file.clone(), normal_stress_kpa: sigma, u_mm: vec![], tau_kpa: vec![], v_mm: vec![] };
-    for (ln, l) in lines {
-        let row = Row::split(&file, ln, l, &cols)?;
-        let num = |k: usize| row.num(k);
-        rec.u_mm.push(num(cu)? * fu);
+    let mut u_raw = Vec::with_capacity(table.rows.len());
+    for row in &table.rows {
+        let num = |k: usize| number(&file, row, cols, k);
+        let u = num(cu)?;
+        u_raw.push(u);
+        rec.u_mm.push(u * fu);
         rec.tau_kpa.push(num(ct)? * ft);
         if let Some((k, fv)) = cv {
             rec.v_mm.push(num(k)? * fv);
         }
     }
+    check_abscissa(&file, &cols[cu], "shear displacement", &u_raw, &table.rows)?;
     if rec.u_mm.len() < 3 {
         return Err(RecordingError::Empty { file });
     }
@@ -290,47 +360,70 @@ pub fn parse_recording(
 }
 
 impl Recording {
-    /// CSV text in rodbox's own units (`shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm`).
+    /// CSV text in rodbox's own units (`shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm`,
+    /// without the last column when there is no vertical displacement), which [`parse_recording`]
+    /// reads back.
     pub fn to_csv(&self) -> String {
-        let mut s = String::from("shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm\n");
+        let with_v = self.v_mm.len() == self.u_mm.len() && !self.v_mm.is_empty();
+        let mut s = String::from("shear_displacement_mm,shear_stress_kPa");
+        s.push_str(if with_v { ",vertical_displacement_mm\n" } else { "\n" });
         for i in 0..self.u_mm.len() {
-            let v = self.v_mm.get(i).copied().unwrap_or(f64::NAN);
-            s.push_str(&format!("{},{},{}\n", self.u_mm[i], self.tau_kpa[i], v));
+            s.push_str(&format!("{},{}", self.u_mm[i], self.tau_kpa[i]));
+            if with_v {
+                s.push_str(&format!(",{}", self.v_mm[i]));
+            }
+            s.push('\n');
         }
         s
     }
 }
 
-/// One data row of a recording: its trimmed cells, refused when it has fewer cells than the
-/// header; [`Row::num`] parses a cell, naming file, line and column on error.
-pub(crate) struct Row<'a> {
-    cells: Vec<&'a str>,
-    file: &'a str,
-    line: usize,
-    cols: &'a [String],
+/// Reads `text` as a CSV table, errors named by `file`; a ragged row keeps its own variant.
+pub(crate) fn read_csv(text: &str, file: &str) -> Result<CsvTable, RecordingError> {
+    read_table(text).map_err(|e| match e {
+        CsvTableError::RaggedRow { line, found, expected, .. } => {
+            RecordingError::RaggedRow { file: file.to_string(), line, found, expected }
+        }
+        source => RecordingError::Table { file: file.to_string(), source },
+    })
 }
 
-impl<'a> Row<'a> {
-    /// Splits line `ln` (0-based) of `file`.
-    pub(crate) fn split(file: &'a str, ln: usize, text: &'a str, cols: &'a [String]) -> Result<Self, RecordingError> {
-        let cells: Vec<&str> = text.split(',').map(|s| s.trim()).collect();
-        if cells.len() < cols.len() {
-            return Err(RecordingError::RaggedRow {
+/// The finite number in cell `k` of `row`, naming file, line, column and cell text on error.
+pub(crate) fn number(file: &str, row: &CsvRow, cols: &[String], k: usize) -> Result<f64, RecordingError> {
+    let (file, line, column, text) = (file.to_string(), row.line, cols[k].clone(), row.cells[k].clone());
+    parse_finite(&row.cells[k]).map_err(|p| match p {
+        NumberProblem::NotFinite => RecordingError::NonFinite { file, line, column, text },
+        _ => RecordingError::BadNumber { file, line, column, text },
+    })
+}
+
+/// Refuses an abscissa `values` (as read, one per row of `rows`) that falls back below the
+/// largest value before it by more than [`ABSCISSA_FALLBACK_TOLERANCE`] of its largest magnitude.
+pub(crate) fn check_abscissa(
+    file: &str,
+    column: &str,
+    quantity: &'static str,
+    values: &[f64],
+    rows: &[CsvRow],
+) -> Result<(), RecordingError> {
+    let scale = values.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+    let allowed = ABSCISSA_FALLBACK_TOLERANCE * scale;
+    let mut peak = 0;
+    for (i, &v) in values.iter().enumerate() {
+        if v > values[peak] {
+            peak = i;
+        } else if values[peak] - v > allowed {
+            return Err(RecordingError::NotMonotonic {
                 file: file.to_string(),
-                line: ln + 1,
-                found: cells.len(),
-                expected: cols.len(),
+                column: column.to_string(),
+                quantity,
+                line: rows[i].line,
+                value: v,
+                peak_line: rows[peak].line,
+                peak: values[peak],
+                scale,
             });
         }
-        Ok(Self { cells, file, line: ln + 1, cols })
     }
-    /// The number in cell `k`.
-    pub(crate) fn num(&self, k: usize) -> Result<f64, RecordingError> {
-        self.cells[k].parse::<f64>().map_err(|_| RecordingError::BadNumber {
-            file: self.file.to_string(),
-            line: self.line,
-            column: self.cols[k].clone(),
-            text: self.cells[k].to_string(),
-        })
-    }
+    Ok(())
 }

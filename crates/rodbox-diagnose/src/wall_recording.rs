@@ -115,9 +115,9 @@ pub fn parse_wall_recording(
     overrides: &[String],
 ) -> Result<WallRecording, RecordingError> {
     let file = name.to_string();
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let (_, header) = lines.next().ok_or(RecordingError::Empty { file: file.clone() })?;
-    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+    let table = crate::recording::read_csv(text, &file)?;
+    let cols = &table.header;
+    let header = rodbox_packing::csv_table::show_header(cols);
     let mut ov = Vec::new();
     for o in overrides {
         let bad = |m: String| RecordingError::BadOverride { file: file.clone(), spec: o.clone(), message: m };
@@ -128,7 +128,7 @@ pub fn parse_wall_recording(
         let k = cols
             .iter()
             .position(|c| c == h.trim())
-            .ok_or_else(|| bad(format!("no column `{}` in header `{header}`", h.trim())))?;
+            .ok_or_else(|| bad(format!("no column `{}` in header {header}", h.trim())))?;
         ov.push((q.trim().to_string(), k));
     }
     let unit_factor = |q: Q, k: usize| -> Result<f64, RecordingError> {
@@ -145,20 +145,20 @@ pub fn parse_wall_recording(
             allowed: q.allowed().into(),
         })
     };
-    let cu = column(&cols, Q::Displacement, &ov).ok_or_else(|| RecordingError::MissingColumn {
+    let cu = column(cols, Q::Displacement, &ov).ok_or_else(|| RecordingError::MissingColumn {
         file: file.clone(),
         quantity: Q::Displacement.key().into(),
-        header: header.to_string(),
+        header: header.clone(),
     })?;
     let fu = unit_factor(Q::Displacement, cu)?;
     // K if there is one, else the force (which needs the norm)
-    let (ck, fk) = match column(&cols, Q::K, &ov) {
+    let (ck, fk) = match column(cols, Q::K, &ov) {
         Some(k) => (k, unit_factor(Q::K, k)?),
         None => {
-            let k = column(&cols, Q::Force, &ov).ok_or_else(|| RecordingError::MissingColumn {
+            let k = column(cols, Q::Force, &ov).ok_or_else(|| RecordingError::MissingColumn {
                 file: file.clone(),
                 quantity: "wall_force or k".into(),
-                header: header.to_string(),
+                header: header.clone(),
             })?;
             let f = unit_factor(Q::Force, k)?;
             let n = norm.ok_or_else(|| RecordingError::NeedsNorm { file: file.clone(), column: cols[k].clone() })?;
@@ -166,12 +166,16 @@ pub fn parse_wall_recording(
         }
     };
     let mut rec = WallRecording { name: file.clone(), u_mm: vec![], k: vec![] };
-    for (ln, l) in lines {
-        let row = crate::recording::Row::split(&file, ln, l, &cols)?;
-        let num = |k: usize| row.num(k);
-        rec.u_mm.push(num(cu)? * fu);
+    // the displacement may carry the branch's sign or be a magnitude: |u| must grow
+    let mut u_abs = Vec::with_capacity(table.rows.len());
+    for row in &table.rows {
+        let num = |k: usize| crate::recording::number(&file, row, cols, k);
+        let u = num(cu)?;
+        u_abs.push(u.abs());
+        rec.u_mm.push(u * fu);
         rec.k.push(num(ck)? * fk);
     }
+    crate::recording::check_abscissa(&file, &cols[cu], "|wall displacement|", &u_abs, &table.rows)?;
     if rec.u_mm.len() < 3 {
         return Err(RecordingError::Empty { file });
     }
