@@ -43,7 +43,7 @@ pub enum RecordingError {
         file: String,
     },
     /// A required quantity has no column.
-    #[error("{file}: no column for `{quantity}` (header: {header}); map one with `{quantity}=HEADER`")]
+    #[error("{file}: no column for `{quantity}` (header: {header}); map one with `--column QUANTITY=HEADER` (quantity: {quantity})")]
     MissingColumn {
         /// File name.
         file: String,
