@@ -122,8 +122,9 @@ enum Probe {
     None,
     /// The driver's own progress reports (the latest one since the last poll).
     Driver(Py<PyAny>),
-    /// A function polled from the calling thread (e.g. the share of a study's runs on disk).
-    Poll(Py<PyAny>, Box<dyn FnMut() -> Option<(f64, String)> + Send>),
+    /// A function polled from the calling thread (e.g. the share of a study's runs on disk); its
+    /// argument is true for the last call, once the job is done.
+    Poll(Py<PyAny>, Box<dyn FnMut(bool) -> Option<(f64, String)> + Send>),
 }
 
 /// Deserialises a scenario. serde's tagged enum loses the JSON path of a wrong field, so on an
@@ -182,12 +183,12 @@ where
         })
         .map_err(|e| PyRuntimeError::new_err(format!("cannot start the run's thread: {e}")))?;
     let mut probe = probe;
-    let mut report = |py: Python<'_>| -> PyResult<()> {
+    let mut report = |py: Python<'_>, last: bool| -> PyResult<()> {
         let (cb, next) = match &mut probe {
             Probe::None => return Ok(()),
             Probe::Driver(cb) => (&*cb, latest.lock().ok().and_then(|mut g| g.take())),
             Probe::Poll(cb, f) => {
-                let next = f();
+                let next = f(last);
                 (&*cb, next)
             }
         };
@@ -209,7 +210,7 @@ where
             Ok(value) => {
                 let _ = worker.join();
                 if failure.is_none() {
-                    if let Err(e) = report(py) {
+                    if let Err(e) = report(py, true) {
                         failure = Some(e);
                     }
                 }
@@ -233,7 +234,7 @@ where
             interrupted = true;
         }
         if failure.is_none() && !cancel.load(Ordering::SeqCst) {
-            if let Err(e) = report(py) {
+            if let Err(e) = report(py, false) {
                 cancel.store(true, Ordering::SeqCst);
                 failure = Some(e);
             }
@@ -306,17 +307,17 @@ fn run_study(
         Some(cb) => {
             let runs_dir = out.join("runs");
             let mut polls = 0usize;
-            let mut last = -1.0;
+            let mut shown = -1.0;
             Probe::Poll(
                 cb,
-                Box::new(move || {
+                Box::new(move |done| {
                     polls += 1;
-                    if polls % 10 != 1 {
+                    if !done && polls % 10 != 1 {
                         return None;
                     }
                     let f = finished_runs(&runs_dir, planned);
-                    (f != last).then(|| {
-                        last = f;
+                    (f != shown).then(|| {
+                        shown = f;
                         (f, "study".to_string())
                     })
                 }),
