@@ -2,8 +2,9 @@
 # Python package gate: build and install `rodbox` into a virtual environment with the documented
 # command (`pip install ./python`), then run its pytest suite (python/tests).
 #
-# The venv (target/py-venv) and the extension's cargo build (target/py-build) live under target/,
-# so a second run reuses both: only changed crates recompile. Needs python3 (>= 3.9) with pip and
+# The venv (target/py-venv) is reused between runs, and the extension builds into the root's
+# target/ (the same release profile as the CLI's): registry crates and workspace crates already
+# built by `cargo build --release` are reused, and a second run only recompiles what changed. Needs python3 (>= 3.9) with pip and
 # venv, Rust, and the network for pip (maturin, numpy, pytest, grainlearning).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,8 +16,8 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PYTHON" -m venv "$VENV"
 fi
 PY="$VENV/bin/python"
-# one cargo target directory for the extension across runs (pip builds in-tree, maturin runs cargo)
-export CARGO_TARGET_DIR="$PWD/target/py-build"
+# pip builds in-tree and maturin runs cargo: point it at the root's target directory
+export CARGO_TARGET_DIR="$PWD/target"
 t0=$(date +%s)
 "$PY" -m pip install -q ./python pytest numpy
 echo "python: built and installed rodbox in $(( $(date +%s) - t0 )) s"

@@ -19,7 +19,7 @@ import rodbox
 spec = {
     "scenario": "retaining_wall",
     "mode": "both",
-    "packing": {"type": "square", "diameter_spread_m": 0.0, "seed": 0},
+    "packing": {"type": "random", "porosity": 0.207, "seed": 1},
     "columns": 20,
     "layers": 6,
     "active_max_ratio": 0.01,

@@ -96,7 +96,8 @@ fn files_kind(e: &rodbox_diagnose::FilesError) -> &'static str {
 /// of the scenario file; the working directory for a dict), and validates it. The same steps as
 /// the CLI's `read_scenario`, with the JSON path of a wrong field in the message.
 fn read_scenario(text: &str, base: &Path, origin: &str) -> Result<ScenarioSpec, String> {
-    let mut v: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("{origin} is not valid JSON: {e}"))?;
+    let mut v: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| format!("{origin} is not valid JSON: {e}"))?;
     // A test may name a CSV of imaged rods: {"packing": {"type": "csv", "path": "rods.csv"}}.
     if let Some(p) = v.get_mut("packing") {
         if p.get("type").and_then(|t| t.as_str()) == Some("csv") {
@@ -285,10 +286,10 @@ fn run_study(
 ) -> PyResult<(String, bool)> {
     use rodbox::study_run;
     let study = if is_json {
-        let s: rodbox_study::StudySpec = serde_path_to_error::deserialize(
-            &mut serde_json::Deserializer::from_str(&target),
-        )
-        .map_err(|e| py_error(py, "InputError", format!("in the study: field `{}`: {}", e.path(), e.inner())))?;
+        let s: rodbox_study::StudySpec =
+            serde_path_to_error::deserialize(&mut serde_json::Deserializer::from_str(&target)).map_err(|e| {
+                py_error(py, "InputError", format!("in the study: field `{}`: {}", e.path(), e.inner()))
+            })?;
         s.validate().map_err(|e| py_error(py, "InputError", format!("in the study `{}`: {e}", s.name)))?;
         s
     } else {
@@ -431,8 +432,11 @@ fn diagnose(
             let cfg: rodbox_diagnose::DiagnoseConfig =
                 serde_path_to_error::deserialize(with_overrides(v).map_err(input)?)
                     .map_err(|e| input(format!("`config.{}`: {}", e.path(), e.inner())))?;
-            let packs: Vec<Option<PathBuf>> =
-                if packings.is_empty() { vec![None; recordings.len()] } else { packings.into_iter().map(Some).collect() };
+            let packs: Vec<Option<PathBuf>> = if packings.is_empty() {
+                vec![None; recordings.len()]
+            } else {
+                packings.into_iter().map(Some).collect()
+            };
             let (r, interrupted) = drive(py, progress.map_or(Probe::None, Probe::Driver), move |ctl| {
                 rodbox_diagnose::diagnose_files(&cfg, &recordings, &packs, normal_stress_kpa, &columns, &out, &ctl)
                     .map_err(|e| (files_kind(&e), e.to_string()))
@@ -452,10 +456,14 @@ fn diagnose(
             let cfg: rodbox_diagnose::WallDiagnoseConfig =
                 serde_path_to_error::deserialize(with_overrides(v).map_err(input)?)
                     .map_err(|e| input(format!("`config.{}`: {}", e.path(), e.inner())))?;
-            drive(py, progress.map_or(Probe::None, Probe::Driver), move |ctl| wall_diagnosis(&cfg, &recordings, &columns, &out, &ctl))?
+            drive(py, progress.map_or(Probe::None, Probe::Driver), move |ctl| {
+                wall_diagnosis(&cfg, &recordings, &columns, &out, &ctl)
+            })?
         }
         ScenarioSpec::Biaxial(_) => {
-            return Err(input(format!("{origin}: diagnose needs a direct_shear or retaining_wall scenario (not biaxial)")))
+            return Err(input(format!(
+                "{origin}: diagnose needs a direct_shear or retaining_wall scenario (not biaxial)"
+            )))
         }
     };
     match res {
