@@ -21,10 +21,13 @@ export CARGO_TARGET_DIR="$PWD/target"
 t0=$(date +%s)
 "$PY" -m pip install -q ./python pytest numpy
 echo "python: built and installed rodbox in $(( $(date +%s) - t0 )) s"
-# GrainLearning drives rodbox in one test; without it that test is skipped with its reason.
-if ! "$PY" -m pip install -q grainlearning; then
-  echo "warning: could not install grainlearning; its test will be skipped"
-fi
+# GrainLearning drives rodbox in one test, pandas backs Result.to_dataframe; without them those
+# tests are skipped with their reason.
+for extra in grainlearning pandas; do
+  if ! "$PY" -m pip install -q "$extra"; then
+    echo "warning: could not install $extra; the tests that need it will be skipped"
+  fi
+done
 t0=$(date +%s)
 "$PY" -m pytest -q -rs python/tests
 echo "python: tests ran in $(( $(date +%s) - t0 )) s"

@@ -25,6 +25,8 @@ def _example():
     return mod
 
 
+# scikit-learn (GrainLearning's Gaussian mixture) warns about a numpy deprecation at every sample
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_posterior_moves_toward_the_true_mu(tmp_path):
     ex = _example()
     mu_true = 0.35
