@@ -23,11 +23,11 @@ t0=$(date +%s)
 echo "python: built and installed rodbox in $(( $(date +%s) - t0 )) s"
 # GrainLearning drives rodbox in one test, pandas backs Result.to_dataframe; without them those
 # tests are skipped with their reason.
-for extra in grainlearning pandas; do
-  if ! "$PY" -m pip install -q "$extra"; then
-    echo "warning: could not install $extra; the tests that need it will be skipped"
-  fi
-done
+# one resolver call for both, so that pandas is one that works with GrainLearning's numpy < 2
+if ! "$PY" -m pip install -q grainlearning pandas; then
+  echo "warning: could not install grainlearning; its test will be skipped"
+  "$PY" -m pip install -q pandas || echo "warning: could not install pandas; the DataFrame test will be skipped"
+fi
 t0=$(date +%s)
 "$PY" -m pytest -q -rs python/tests
 echo "python: tests ran in $(( $(date +%s) - t0 )) s"

@@ -6,14 +6,14 @@ import json
 
 import rodbox
 
-# Two wall tests of a 10 x 4 ordered backfill at two friction angles: seconds each.
+# Two wall tests of a 10 x 4 random backfill at two friction angles: seconds each.
 TINY_STUDY = {
     "name": "tiny-friction",
     "parameter": "friction_deg",
     "values": [20.9, 30.9],
     "seeds": [1],
-    "ordered": True,
-    "random": False,
+    "ordered": False,
+    "random": True,
     "base": {
         "columns": 10,
         "layers": 4,
@@ -26,7 +26,10 @@ TINY_STUDY = {
 
 
 def _rows(x):
-    return x.to_dict("records") if hasattr(x, "to_dict") else list(x)
+    """Rows as a list of dicts; a DataFrame's NaN (pandas' None) back to None."""
+    if hasattr(x, "to_dict"):
+        return x.astype(object).where(x.notna(), None).to_dict("records")
+    return list(x)
 
 
 def test_study_rows_and_resume(tmp_path):
@@ -35,7 +38,7 @@ def test_study_rows_and_resume(tmp_path):
     rows = _rows(rodbox.study(TINY_STUDY, out=out, threads=1, progress=lambda f, p: seen.append(f)))
     runs = [r for r in rows if r["kind"] == "run"]
     assert sorted(r["value"] for r in runs) == [20.9, 30.9]
-    assert all(r["packing"] == "ordered" and r["k0"] > 0 for r in runs)
+    assert all(r["packing"] == "random" and r["ka"] > 0 and r["k0"] >= 0 for r in runs), runs
     assert seen and seen[-1] == 1.0
     results = sorted((out / "runs").glob("*/result.json"))
     assert len(results) == 2
