@@ -45,7 +45,8 @@ pub fn write_scenario(dir: &Path, res: &ScenarioResult) -> Result<()> {
     }
 }
 
-fn envelope_json(res: &ScenarioResult) -> Result<String> {
+/// The text of a scenario's result.json.
+pub fn envelope_json(res: &ScenarioResult) -> Result<String> {
     Ok(serde_json::to_string_pretty(&Envelope { rodbox_version: env!("CARGO_PKG_VERSION"), result: res })?)
 }
 

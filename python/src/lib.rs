@@ -93,28 +93,10 @@ fn files_kind(e: &rodbox_diagnose::FilesError) -> &'static str {
 }
 
 /// Parses a scenario from JSON text, resolving a `packing.csv` path against `base` (the folder
-/// of the scenario file; the working directory for a dict), and validates it. The same steps as
-/// the CLI's `read_scenario`, with the JSON path of a wrong field in the message.
+/// of the scenario file; the working directory for a dict), and validates it: the CLI's own
+/// reader, which names the JSON path of a wrong field.
 fn read_scenario(text: &str, base: &Path, origin: &str) -> Result<ScenarioSpec, String> {
-    let mut v: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| format!("{origin} is not valid JSON: {e}"))?;
-    // A test may name a CSV of imaged rods: {"packing": {"type": "csv", "path": "rods.csv"}}.
-    if let Some(p) = v.get_mut("packing") {
-        if p.get("type").and_then(|t| t.as_str()) == Some("csv") {
-            let rel = p
-                .get("path")
-                .and_then(|x| x.as_str())
-                .ok_or_else(|| format!("in {origin}: `packing.path` is missing for packing type csv"))?;
-            let full = base.join(rel);
-            let csv = std::fs::read_to_string(&full)
-                .map_err(|e| format!("in {origin}: reading `packing.path` {}: {e}", full.display()))?;
-            let disks = rodbox_packing::parse_csv(&csv).map_err(|e| format!("in {}: {e}", full.display()))?;
-            *p = serde_json::json!({"type": "disks", "disks": disks});
-        }
-    }
-    let spec = parse_spec(v).map_err(|e| format!("in {origin}: {e}"))?;
-    spec.validate().map_err(|e| format!("in {origin}: {e}"))?;
-    Ok(spec)
+    rodbox::input::scenario_from_text(text, base).map_err(|e| format!("in {origin}: {e:#}"))
 }
 
 /// Where the progress shown to Python comes from.
@@ -126,35 +108,6 @@ enum Probe {
     /// A function polled from the calling thread (e.g. the share of a study's runs on disk); its
     /// argument is true for the last call, once the job is done.
     Poll(Py<PyAny>, Box<dyn FnMut(bool) -> Option<(f64, String)> + Send>),
-}
-
-/// Deserialises a scenario. serde's tagged enum loses the JSON path of a wrong field, so on an
-/// error the named variant's own struct is deserialised again to name the field.
-fn parse_spec(v: serde_json::Value) -> Result<ScenarioSpec, String> {
-    use rodbox_scenarios::{biaxial::BiaxialSpec, direct_shear::DirectShearSpec, wall::WallTestSpec};
-    fn located<T: serde::de::DeserializeOwned>(v: serde_json::Value) -> Option<String> {
-        serde_path_to_error::deserialize::<_, T>(v).err().map(|e| {
-            let path = e.path().to_string();
-            if path == "." {
-                e.inner().to_string()
-            } else {
-                format!("field `{path}`: {}", e.inner())
-            }
-        })
-    }
-    let first = match serde_json::from_value::<ScenarioSpec>(v.clone()) {
-        Ok(s) => return Ok(s),
-        Err(e) => e.to_string(),
-    };
-    let mut inner = v;
-    let tag = inner.as_object_mut().and_then(|m| m.remove("scenario"));
-    let located = match tag.as_ref().and_then(|t| t.as_str()) {
-        Some("direct_shear") => located::<DirectShearSpec>(inner),
-        Some("retaining_wall") => located::<WallTestSpec>(inner),
-        Some("biaxial") => located::<BiaxialSpec>(inner),
-        _ => None,
-    };
-    Err(located.unwrap_or(first))
 }
 
 /// Runs `job` on a worker thread with a fresh [`Control`], polling signals and progress from
@@ -342,18 +295,8 @@ fn run_study(
 }
 
 /// The CLI's result.json text of a scenario result.
-fn envelope(res: &ScenarioResult) -> serde_json::Result<String> {
-    let (partial, wall_s) = match res {
-        ScenarioResult::DirectShear(r) => (r.partial, r.wall_s),
-        ScenarioResult::RetainingWall(r) => (r.partial, r.wall_s),
-        ScenarioResult::Biaxial(r) => (r.partial, r.wall_s),
-    };
-    serde_json::to_string_pretty(&rodbox::output::Envelope {
-        rodbox_version: env!("CARGO_PKG_VERSION"),
-        partial,
-        wall_s,
-        result: res,
-    })
+fn envelope(res: &ScenarioResult) -> anyhow::Result<String> {
+    rodbox::output::envelope_json(res)
 }
 
 /// Share of `planned` runs with a result.json under `runs_dir`.

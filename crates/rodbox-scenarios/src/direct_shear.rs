@@ -428,6 +428,10 @@ fn invalid(field: &str, message: impl Into<String>) -> ScenarioError {
     ScenarioError::Input(InputError::Invalid { field: field.into(), message: message.into() })
 }
 
+/// The most records one shear curve may hold (each a row of a few numbers; 10⁶ rows are ~40 MB
+/// for the four stresses).
+const MAX_RECORDS: Real = 1e6;
+
 fn check_disks(field: &str, d: &[Disk]) -> Result<(), ScenarioError> {
     if d.is_empty() {
         return Err(invalid(field, "no disks"));
@@ -485,6 +489,16 @@ impl DirectShearSpec {
         check_range("shear_speed_m_per_s", self.shear_speed_m_per_s, 1e-9, 10.0, "m/s")?;
         check_range("shear_displacement_m", self.shear_displacement_m, 1e-9, 1.0, "m")?;
         check_range("record_interval_m", self.record_interval_m, 1e-9, self.shear_displacement_m, "m")?;
+        let records = (self.shear_displacement_m / self.record_interval_m).ceil();
+        if records > MAX_RECORDS {
+            return Err(invalid(
+                "shear_displacement_m / record_interval_m",
+                &format!(
+                    "{} m / {} m = {records:.0} records per stress; allowed at most {MAX_RECORDS:.0} (raise record_interval_m)",
+                    self.shear_displacement_m, self.record_interval_m
+                ),
+            ));
+        }
         let c = &self.consolidation;
         check_range("consolidation.viscous_drag_n_s_per_m", c.viscous_drag_n_s_per_m, 0.0, 1e6, "N s/m")?;
         check_range("consolidation.drag_duration_s", c.drag_duration_s, 0.0, 100.0, "s")?;
