@@ -89,6 +89,12 @@ enum Cmd {
         /// (off by default: see docs/diagnosis.md, "Base calibration").
         #[arg(long)]
         fit_stiffness: bool,
+        /// Wall test: the branch of each --recording, in order (active|passive; none: inferred).
+        #[arg(long)]
+        branch: Vec<rodbox_diagnose::WallBranch>,
+        /// Averaging window of every record (mm of displacement; default: each record's spacing).
+        #[arg(long)]
+        window_mm: Option<f64>,
         /// Output folder.
         #[arg(long, default_value = "results/diagnosis")]
         out: PathBuf,
@@ -476,7 +482,18 @@ fn main() -> Result<()> {
             let pool = pool(threads)?;
             pool.install(|| study_cmd(&target, arg.as_deref(), out, quick, quiet, &slurm))?;
         }
-        Cmd::Diagnose { scenario, recording, packing, normal_stress_kpa, column, fit_stiffness, out, quiet } => {
+        Cmd::Diagnose {
+            scenario,
+            recording,
+            packing,
+            normal_stress_kpa,
+            column,
+            fit_stiffness,
+            branch,
+            window_mm,
+            out,
+            quiet,
+        } => {
             let ds = match read_scenario(&scenario)? {
                 ScenarioSpec::DirectShear(ds) => ds,
                 ScenarioSpec::RetainingWall(ws) => {
@@ -484,7 +501,12 @@ fn main() -> Result<()> {
                         packing.is_empty() && normal_stress_kpa.is_none() && !fit_stiffness,
                         "--packing, --normal-stress-kpa and --fit-stiffness apply to direct shear recordings, not to the wall test"
                     );
-                    let cfg = rodbox_diagnose::WallDiagnoseConfig { scenario: ws, ..Default::default() };
+                    let cfg = rodbox_diagnose::WallDiagnoseConfig {
+                        scenario: ws,
+                        branches: branch,
+                        window_mm,
+                        ..Default::default()
+                    };
                     let (ctl, pb) = progress_control(quiet, "diagnose wall");
                     // a force column needs K = 2F/(γ·H²·t): γ and H of the scenario's settled backfill
                     let mut norm = None;
@@ -533,6 +555,7 @@ fn main() -> Result<()> {
             let cfg = rodbox_diagnose::DiagnoseConfig {
                 scenario: ds,
                 stiffness_evals: if fit_stiffness { 16 } else { 0 },
+                window_mm,
                 ..Default::default()
             };
             let packs: Vec<Option<PathBuf>> =

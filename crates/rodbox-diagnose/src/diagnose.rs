@@ -1,6 +1,8 @@
 //! The diagnosis: base calibration, standardised region residuals, candidate physics, acceptance.
 
-use crate::features::{feature_sd, features, mean_var, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
+use crate::features::{
+    feature_sd, features, mean_var, quantum, Features, Instrument, FEATURE_NAMES, FEATURE_UNITS, NF,
+};
 use crate::recording::Recording;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -229,6 +231,15 @@ pub struct DiagnoseConfig {
     pub seeds_per_eval: usize,
     /// Jitter of the packing positions, in rod diameters (default 1e-4).
     pub jitter_d: f64,
+    /// Jitter of the scatter realisations' packings, in rod diameters (None: `jitter_d`). Larger
+    /// than `jitter_d` makes the realisation scatter cover the chaotic spread of a crystal's
+    /// failure path between codes, time steps and summation orders, which 1e-4 d does not.
+    #[serde(default)]
+    pub scatter_jitter_d: Option<f64>,
+    /// Time-step safety factors of extra scatter realisations (one per factor, on the first
+    /// scatter packing seed): the integrator's own variant of the chaotic spread.
+    #[serde(default)]
+    pub scatter_dt_safety: Vec<f64>,
     /// Search range of μ (default [0.1, 1.0]).
     pub mu_range: [f64; 2],
     /// Golden-section iterations for μ (default 8).
@@ -278,6 +289,11 @@ pub struct DiagnoseConfig {
     pub seed: u64,
     /// Time-step safety factor override (None = the scenario's).
     pub dt_safety: Option<f64>,
+    /// Averaging window of every record (mm of shear displacement; `--window-mm`); None: each
+    /// record's spacing. A simulated curve is compared as the recording's instrument would have
+    /// recorded it ([`Instrument`]).
+    #[serde(default)]
+    pub window_mm: Option<f64>,
 }
 
 impl Default for DiagnoseConfig {
@@ -288,6 +304,8 @@ impl Default for DiagnoseConfig {
             scatter_seeds: 3,
             seeds_per_eval: 1,
             jitter_d: 1e-4,
+            scatter_jitter_d: None,
+            scatter_dt_safety: Vec::new(),
             mu_range: [0.1, 1.0],
             golden_iters: 8,
             candidates: Candidate::all(),
@@ -303,6 +321,7 @@ impl Default for DiagnoseConfig {
             rate_check: true,
             seed: 1,
             dt_safety: None,
+            window_mm: None,
         }
     }
 }
@@ -566,9 +585,33 @@ pub struct FittedParameter {
     pub name: String,
     /// Value.
     pub value: f64,
-    /// Interval (μ of the base fit: loss < min + 1 over the golden-section points; the
+    /// Interval (μ of the base fit: the evaluated μ whose loss is below the profile threshold
+    /// min + Δ·max(1, χ²_min/dof); the
     /// candidate's magnitude: see [`CandidateResult::interval`]; NaN, written as null, where none).
     pub interval: [f64; 2],
+    /// Unit.
+    pub unit: String,
+}
+
+/// How far the base calibration moved one of the scenario's parameters, with the calibration's
+/// interval: on a recording of the scenario's own model (another code's null) the scenario's value
+/// should lie inside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParameterShift {
+    /// Name (`mu`, `kn`, `ks`).
+    pub name: String,
+    /// The scenario's value.
+    pub scenario: f64,
+    /// The calibrated value.
+    pub calibrated: f64,
+    /// calibrated − scenario.
+    pub shift: f64,
+    /// shift / scenario.
+    pub relative: f64,
+    /// The calibration's interval (see [`Diagnosis::base_fitted`]).
+    pub interval: [f64; 2],
+    /// Whether the scenario's value lies inside that interval.
+    pub scenario_within: bool,
     /// Unit.
     pub unit: String,
 }
@@ -631,6 +674,10 @@ pub struct Diagnosis {
     /// its interval.
     #[serde(default)]
     pub base_fitted: Vec<FittedParameter>,
+    /// How far the base calibration moved μ (and kn, ks when fitted) from the scenario's values,
+    /// with its interval.
+    #[serde(default)]
+    pub base_shift: Vec<ParameterShift>,
     /// Regions where the base model misses (|z| > 2), sizes in the recording's units.
     pub mismatch: Vec<Mismatch>,
     /// Residuals of the base model.
@@ -772,6 +819,8 @@ struct Engine<'a> {
     /// point the search visits twice (the fit rescored after its refinement, a vertex equal to a
     /// refined point) is not run again.
     memo: Mutex<HashMap<MemoKey, SimCurve>>,
+    /// Per case: the recording's instrument and its quanta of τ and of the platen rise.
+    inst: Vec<(Instrument, f64, f64)>,
 }
 
 type MemoKey = (usize, u64, [u64; 9]);
@@ -782,6 +831,19 @@ fn memo_key(case: usize, p: &Params, seed: u64) -> MemoKey {
 
 impl Engine<'_> {
     fn spec(&self, case: usize, p: &Params, seed: u64) -> Result<DirectShearSpec, DiagnoseError> {
+        self.spec_with(case, p, seed, self.cfg.jitter_d, self.cfg.dt_safety)
+    }
+
+    /// [`Engine::spec`] with another packing jitter and time-step safety factor (the scatter
+    /// realisations).
+    fn spec_with(
+        &self,
+        case: usize,
+        p: &Params,
+        seed: u64,
+        jitter_d: f64,
+        dt_safety: Option<f64>,
+    ) -> Result<DirectShearSpec, DiagnoseError> {
         let base_disks = match &self.cases[case].packing {
             Some(d) => d.clone(),
             None => self.cfg.scenario.geometry()?.0,
@@ -794,9 +856,41 @@ impl Engine<'_> {
             self.cases[case].recording.normal_stress_kpa,
             p,
             seed ^ (case as u64).wrapping_mul(0x51_7CC1_B727_220A),
-            self.cfg.jitter_d,
-            self.cfg.dt_safety,
+            jitter_d,
+            dt_safety,
         ))
+    }
+
+    /// One scatter realisation (not memoised: its packing jitter and time step are not the
+    /// evaluations'); a stopped run is a failed curve, as in [`Engine::simulate`].
+    fn realisation(
+        &self,
+        case: usize,
+        p: &Params,
+        seed: u64,
+        dt_safety: Option<f64>,
+    ) -> Result<SimCurve, DiagnoseError> {
+        if self.ctl.cancelled() {
+            return Err(DiagnoseError::Cancelled);
+        }
+        let jitter = self.cfg.scatter_jitter_d.unwrap_or(self.cfg.jitter_d);
+        let mut spec = self.spec_with(case, p, seed, jitter, dt_safety.or(self.cfg.dt_safety))?;
+        // two touching rods jittered toward each other overlap by up to 2√2 × the amplitude
+        // (jitter·d = 2·jitter·r): allow that, the consolidation relaxes it
+        let m = &mut spec.model.initial_overlap_tolerance;
+        *m = m.max((6.0 * jitter).min(0.5));
+        let ctl = Control { cancel: self.ctl.cancel.clone(), progress: None, observer: None };
+        self.count.fetch_add(1, Ordering::Relaxed);
+        match run_curve(&spec, &ctl) {
+            Ok(c) => Ok(c),
+            Err(DiagnoseError::Scenario(ScenarioError::Sim(
+                rodbox_sim::SimError::Lost { .. } | rodbox_sim::SimError::NonFinite { .. },
+            ))) => {
+                self.failed.fetch_add(1, Ordering::Relaxed);
+                Ok(SimCurve { failed: true, ..SimCurve::default() })
+            }
+            Err(e) => Err(e),
+        }
     }
 
     fn simulate(&self, case: usize, p: &Params, seed: u64) -> Result<SimCurve, DiagnoseError> {
@@ -826,6 +920,27 @@ impl Engine<'_> {
         Ok(c)
     }
 
+    /// A simulated curve of case `case` as the recording's instrument would have recorded it: at
+    /// the recording's abscissae, each record the mean over its window, quantised at the
+    /// recording's quanta ([`Instrument::record`]). A failed run stays failed.
+    fn recorded(&self, case: usize, c: &SimCurve) -> SimCurve {
+        let (inst, qt, qv) = &self.inst[case];
+        if c.failed || c.u_mm.is_empty() {
+            return c.clone();
+        }
+        SimCurve {
+            u_mm: inst.at_mm.clone(),
+            tau_kpa: inst.record(&c.u_mm, &c.tau_kpa, *qt),
+            v_mm: if c.v_mm.is_empty() { Vec::new() } else { inst.record(&c.u_mm, &c.v_mm, *qv) },
+            failed: false,
+        }
+    }
+
+    /// Features of a simulated curve of case `case` on the recording's instrument.
+    fn feat(&self, case: usize, c: &SimCurve) -> Features {
+        feat(&self.recorded(case, c))
+    }
+
     /// Runs a batch of (case, params, seed) jobs in parallel.
     fn batch(&self, jobs: &[(usize, Params, u64)]) -> Result<Vec<SimCurve>, DiagnoseError> {
         jobs.par_iter().map(|(c, p, s)| self.simulate(*c, p, *s)).collect()
@@ -839,10 +954,11 @@ impl Engine<'_> {
         let curves = self.batch(&jobs)?;
         Ok(curves
             .chunks(k)
-            .map(|ch| {
+            .zip(points)
+            .map(|(ch, &(case, _))| {
                 let mut f = Features::default();
                 for c in ch {
-                    let g = feat(c);
+                    let g = self.feat(case, c);
                     for j in 0..NF {
                         f.values[j] += g.values[j] / k as f64;
                     }
@@ -995,11 +1111,14 @@ where
 
 /// Best point and the range of x where the (profiled) loss is below min + 1, with linear
 /// interpolation to the crossing between evaluated neighbours.
-fn best_and_interval(mut pts: Vec<(f64, f64)>) -> (f64, f64, [f64; 2]) {
+/// The best of the evaluated points `(x, loss)` and the range of x where the loss, interpolated
+/// linearly between them, is below `min + delta·max(1, min/dof)` (the candidates' profile
+/// threshold: Δχ² scaled by the reduced chi-square).
+fn best_and_interval(mut pts: Vec<(f64, f64)>, delta: f64, dof: f64) -> (f64, f64, [f64; 2]) {
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     pts.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-12);
     let (ib, &(xb, fb)) = pts.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).expect("points");
-    let thr = fb + 1.0;
+    let thr = fb + delta * (fb / dof.max(1.0)).max(1.0);
     let mut lo = xb;
     let mut i = ib;
     while i > 0 {
@@ -1191,18 +1310,6 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     if shear_mm.is_nan() || shear_mm <= 0.05 {
         return Err(DiagnoseError::Input(format!("recordings too short: last shear displacement {shear_mm} mm")));
     }
-    let eng = Engine {
-        cfg,
-        cases,
-        width,
-        split,
-        shear_mm,
-        ctl,
-        count: AtomicUsize::new(0),
-        failed: AtomicUsize::new(0),
-        memo: Mutex::new(HashMap::new()),
-    };
-    let cases = &eng.cases;
     // Recording features on the common displacement range.
     let rec: Vec<(Features, [f64; NF], SimCurve)> = cases
         .iter()
@@ -1219,6 +1326,23 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             (features(&curve.u_mm, &curve.tau_kpa, v), feature_sd(&curve.u_mm, &curve.tau_kpa, v), curve)
         })
         .collect();
+    let inst = rec
+        .iter()
+        .map(|(_, _, c)| (Instrument::of(&c.u_mm, cfg.window_mm), quantum(&c.tau_kpa), quantum(&c.v_mm)))
+        .collect();
+    let eng = Engine {
+        cfg,
+        cases,
+        width,
+        split,
+        shear_mm,
+        ctl,
+        count: AtomicUsize::new(0),
+        failed: AtomicUsize::new(0),
+        memo: Mutex::new(HashMap::new()),
+        inst,
+    };
+    let cases = &eng.cases;
     let mut scale = [0.0; NF];
     for j in 0..NF {
         let vals: Vec<f64> = rec.iter().map(|r| r.0.values[j].abs()).filter(|v| v.is_finite()).collect();
@@ -1229,15 +1353,24 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let total_steps = 4.0;
     ctl.report(0.0, "simulation scatter");
     // 1. Simulation scatter at the scenario's μ: scatter_seeds perturbed packings per curve.
-    let ns = cfg.scatter_seeds.max(2) as u64;
-    let jobs: Vec<(usize, Params, u64)> =
-        (0..n).flat_map(|c| (0..ns).map(move |s| (c, p0, cfg.seed + 100 + s))).collect();
-    let scatter = eng.batch(&jobs)?;
+    // (packing seeds at `scatter_jitter_d`, then the time-step variants on the first seed)
+    let nseeds = cfg.scatter_seeds.max(2) as u64;
+    let ns = nseeds + cfg.scatter_dt_safety.len() as u64;
+    let jobs: Vec<(usize, u64, Option<f64>)> = (0..n)
+        .flat_map(|c| {
+            (0..nseeds)
+                .map(move |s| (c, cfg.seed + 100 + s, None))
+                .chain(cfg.scatter_dt_safety.iter().map(move |&f| (c, cfg.seed + 100, Some(f))))
+        })
+        .collect();
+    let scatter: Vec<SimCurve> =
+        jobs.par_iter().map(|&(c, s, dt)| eng.realisation(c, &p0, s, dt)).collect::<Result<_, _>>()?;
     let mut sd = vec![[0.0; NF]; n];
     let mut real_mean = vec![[f64::NAN; NF]; n];
     let mut real_var = vec![[f64::NAN; NF]; n];
     for c in 0..n {
-        let fs: Vec<Features> = scatter[c * ns as usize..(c + 1) * ns as usize].iter().map(feat).collect();
+        let fs: Vec<Features> =
+            scatter[c * ns as usize..(c + 1) * ns as usize].iter().map(|x| eng.feat(c, x)).collect();
         for j in 0..NF {
             // failed scatter runs (+∞) carry no scatter: the variance is over the others
             let vals: Vec<f64> = fs.iter().map(|f| f.values[j]).filter(|v| v.is_finite()).collect();
@@ -1262,7 +1395,9 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let evals = golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| {
         Ok(loss_cases(&fit_idx, Params { mu, ..p0 })?.0)
     })?;
-    let (mu_g, _, mu_int) = best_and_interval(evals);
+    let dof_rec: usize =
+        fit_idx.iter().map(|&c| rec[c].0.values.iter().filter(|v| v.is_finite()).count()).sum::<usize>();
+    let (mu_g, _, mu_int) = best_and_interval(evals, cfg.interval_delta_chi2, dof_rec.saturating_sub(1) as f64);
     // Joint (μ, stiffness) calibration: Nelder–Mead in (μ, ln s) from the golden-section μ, kn and
     // ks scaled together by s. Its interval on s is the range of the evaluated points whose loss is
     // within the profile threshold (a lower bound of the profile interval: the points are few).
@@ -1553,6 +1688,26 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         fitted.extend(stiffness_params(sc, iv));
     }
     let base_fitted = fitted.clone();
+    let base_shift = base_fitted
+        .iter()
+        .map(|f| {
+            let scenario = match f.name.as_str() {
+                "kn" => kn0,
+                "ks" => ks0,
+                _ => mu0,
+            };
+            ParameterShift {
+                name: f.name.clone(),
+                scenario,
+                calibrated: f.value,
+                shift: f.value - scenario,
+                relative: (f.value - scenario) / scenario,
+                interval: f.interval,
+                scenario_within: f.interval[0] <= scenario && scenario <= f.interval[1],
+                unit: f.unit.clone(),
+            }
+        })
+        .collect();
     if let Some((r, p, cand, mu_at)) = results.first_mut() {
         if r.passes_acceptance() {
             // Realisation error of the fit: refit the magnitude on `interval_seeds` other packing
@@ -1586,8 +1741,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
                         .map(|i| {
                             let l: f64 = (0..nf)
                                 .map(|j| {
-                                    let c = &out[i * nf + j];
-                                    let f = feat(c);
+                                    let f = eng.feat(fit_idx[j], &out[i * nf + j]);
                                     loss_of(&z_vec(&f, &rec[fit_idx[j]].0, &sd[fit_idx[j]]))
                                 })
                                 .sum();
@@ -1623,14 +1777,14 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         let jobs: Vec<(usize, Params, u64)> =
             (0..n).map(|c| (c, Params { speed_factor: 0.5, ..pb }, cfg.seed)).collect();
         let slow = eng.batch(&jobs)?;
-        let fv = feat;
-        let f_base: Vec<[f64; NF]> = base_curves.iter().map(|c| fv(c).values).collect();
-        let f_slow: Vec<[f64; NF]> = slow.iter().map(|c| fv(c).values).collect();
+        let fv = |c: usize, x: &SimCurve| eng.feat(c, x);
+        let f_base: Vec<[f64; NF]> = base_curves.iter().enumerate().map(|(c, x)| fv(c, x).values).collect();
+        let f_slow: Vec<[f64; NF]> = slow.iter().enumerate().map(|(c, x)| fv(c, x).values).collect();
         let floor: [f64; NF] =
             std::array::from_fn(|j| if FEATURE_UNITS[j] == "mm" { 0.01 } else { 0.3 } / 12f64.sqrt());
         let (sd_real, nu) = crate::rate::pooled_realisation_sd(&real_mean, &real_var, ns as usize, &floor);
-        let zb_ho = z_vec(&fv(&base_curves[holdout]), &rec[holdout].0, &sd[holdout]);
-        let zs_ho = z_vec(&fv(&slow[holdout]), &rec[holdout].0, &sd[holdout]);
+        let zb_ho = z_vec(&fv(holdout, &base_curves[holdout]), &rec[holdout].0, &sd[holdout]);
+        let zs_ho = z_vec(&fv(holdout, &slow[holdout]), &rec[holdout].0, &sd[holdout]);
         rate = Some(crate::rate::rate_verdict(&f_base, &f_slow, &sd_real, nu, &zb_ho, &zs_ho));
     }
     // `rate` only where no candidate is accepted and the slower run both changes the simulation
@@ -1641,11 +1795,9 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     // 5. Final residuals.
     let (_, zf_all, final_curves) =
         if pfinal == pb { (0.0, zb_all.clone(), base_curves.clone()) } else { loss_cases(&all, pfinal)? };
-    let residuals = |zs: &[[f64; NF]], curves: &[SimCurve]| -> Vec<RegionResidual> {
+    let residuals = |zs: &[[f64; NF]]| -> Vec<RegionResidual> {
         let mut out = Vec::new();
         for c in 0..n {
-            let f = features(&curves[c].u_mm, &curves[c].tau_kpa, &curves[c].v_mm);
-            let _ = f;
             for j in 0..NF {
                 let r = rec[c].0.values[j];
                 let z = zs[c][j];
@@ -1666,8 +1818,8 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         }
         out
     };
-    let residuals_before = residuals(&zb_all, &base_curves);
-    let residuals_after = residuals(&zf_all, &final_curves);
+    let residuals_before = residuals(&zb_all);
+    let residuals_after = residuals(&zf_all);
     let mut mismatch = Vec::new();
     for j in 0..NF {
         let rows: Vec<(f64, f64, f64)> = (0..n)
@@ -1695,7 +1847,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     // 6. Rig notes: an intercept shared by the base simulation of the same rig is the rig's.
     let sig: Vec<f64> = cases.iter().map(|c| c.recording.normal_stress_kpa).collect();
     let peaks_rec: Vec<f64> = rec.iter().map(|r| r.0.values[1]).collect();
-    let peaks_sim: Vec<f64> = base_curves.iter().map(|c| feat(c).values[1]).collect();
+    let peaks_sim: Vec<f64> = base_curves.iter().enumerate().map(|(c, x)| eng.feat(c, x).values[1]).collect();
     let c_rec = rodbox_theory::linear_fit(&sig, &peaks_rec).map(|f| f.intercept).unwrap_or(f64::NAN);
     let c_sim = rodbox_theory::linear_fit(&sig, &peaks_sim).map(|f| f.intercept).unwrap_or(f64::NAN);
     let mut rig_notes = Vec::new();
@@ -1753,6 +1905,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         heldout: vec![cases[holdout].recording.name.clone()],
         base_mu: FittedParameter { name: "mu".into(), value: mu_b, interval: mu_int, unit: "-".into() },
         base_fitted,
+        base_shift,
         mismatch,
         residuals_before,
         residuals_after,

@@ -6,12 +6,19 @@
 //! |---|---|---|
 //! | `initial_slope` | least-squares slope of τ − τ(0) over u ∈ [0, s0], s0 = min(0.2 mm, L/10) (the secant, made robust to noise) | kPa/mm |
 //! | `peak` | largest value of the 5-sample running mean of τ | kPa |
-//! | `peak_displacement` | u at that peak | mm |
+//! | `peak_displacement` | the first u at which the running mean reaches 99 % of its peak | mm |
 //! | `softening` | peak − mean τ over [L/4, L/2] (1.5–3 mm for L = 6 mm) | kPa |
 //! | `residual` | mean τ over the last third [2L/3, L] | kPa |
 //! | `max_dilation` | largest 5-sample running mean of the platen rise | mm |
-//! | `end_dilation` | mean platen rise over the last 5 % of L | mm |
+//! | `late_dilation` | mean platen rise over the last third [2L/3, L] | mm |
 //! | `early_slope` | least-squares slope of τ − τ(0) over u ∈ [0, se], se = min(0.05 mm, s0/2), at least 3 samples | kPa/mm |
+//!
+//! Post-peak features are means over displacement windows, not end values, and the peak's
+//! position is where the curve first comes within 1 % of its peak, not the argmax: after the rows
+//! of a crystal re-register every code (and time step, and summation order) follows its own
+//! chaotic path, so an end value (the platen rise at 6 mm: 0.40 / 1.35 / 1.35 / 0.19 mm in
+//! LAMMPS against 0.35 / 0.80 / 0.26 / 0.14 mm in YADE for the same rig, issue 19) and the argmax
+//! of two nearly equal peaks (a 1.94 mm jump) carry the path, not the physics.
 //!
 //! A window [0, x] takes the samples with u ≤ x + half the median sample spacing, so that a
 //! simulated curve (u = 0.05001 mm) and a recording quantised to 0.01 mm (u = 0.05) use the same
@@ -25,6 +32,12 @@
 //! `initial_slope` stays at 157 at 27 kPa because the peak is reached by 0.07 mm there).
 //! The noise of a recording is the robust (MAD) scatter of each signal about its 5-sample running
 //! mean; each feature's standard deviation follows from it by the number of samples it averages.
+//!
+//! **Like with like** ([`Instrument`]): a recording is what an instrument made of the test — records
+//! at its own abscissae, each a mean over an averaging window, quantised at its resolution. A
+//! simulated curve is turned into the same thing before any feature is computed (sampled at the
+//! recording's abscissae, averaged over each record's window, quantised at the recording's quantum),
+//! so that a feature means the same on both sides whatever the recording's sampling density.
 
 use serde::{Deserialize, Serialize};
 
@@ -36,7 +49,7 @@ pub const FEATURE_NAMES: [&str; NF] = [
     "softening",
     "residual",
     "max_dilation",
-    "end_dilation",
+    "late_dilation",
     "early_slope",
 ];
 
@@ -97,6 +110,116 @@ pub fn noise_sd(x: &[f64]) -> f64 {
     1.4826 * mad / (0.8f64).sqrt()
 }
 
+/// The quantum of a recorded signal: the smallest gap between its distinct values when every
+/// value is a whole multiple of it (a quantised recording, or the last digit the file was written
+/// with), else 0 (not quantised).
+pub fn quantum(x: &[f64]) -> f64 {
+    let mut v: Vec<f64> = x.iter().copied().filter(|a| a.is_finite()).collect();
+    v.sort_by(|a, b| a.total_cmp(b));
+    let scale = v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    if scale == 0.0 {
+        return 0.0;
+    }
+    let q = v.windows(2).map(|w| w[1] - w[0]).filter(|&d| d > 1e-12 * scale).fold(f64::INFINITY, f64::min);
+    if !q.is_finite() {
+        return 0.0;
+    }
+    let whole = v.iter().all(|a| {
+        let r = a / q;
+        (r - r.round()).abs() < 1e-6 * r.abs().max(1.0)
+    });
+    if whole {
+        q
+    } else {
+        0.0
+    }
+}
+
+/// How a recording's instrument saw the test: the abscissae of its records (mm of displacement,
+/// increasing) and the averaging window of each record (mm): record j is the mean of the signal
+/// over the displacement interval `[at[j] − window[j], at[j]]` (a load cell or logger that
+/// averages over the time since its previous record; at a constant loading speed time and
+/// displacement windows are the same). A simulated curve is turned into what this instrument would
+/// have recorded by [`Instrument::record`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Instrument {
+    /// Abscissae of the records (mm).
+    pub at_mm: Vec<f64>,
+    /// Averaging window of each record (mm).
+    pub window_mm: Vec<f64>,
+}
+
+impl Instrument {
+    /// The instrument of a recording with abscissae `at` (mm): each record averaged over
+    /// `window_mm` where given, else over the record spacing — the interval since the previous
+    /// record where the abscissae increase strictly, or the mean spacing where they repeat
+    /// (abscissae quantised coarser than the sampling: 0.01 mm for records every 5 µm). The
+    /// leading records at the first abscissa (the state before the test moves, logged once or
+    /// several times) have no window: they are that state.
+    pub fn of(at: &[f64], window_mm: Option<f64>) -> Self {
+        let n = at.len();
+        let rest = at.iter().take_while(|&&x| x == at[0]).count();
+        let moving = &at[rest.min(n)..];
+        let mean = if n >= 2 { (at[n - 1] - at[0]) / (n - rest).max(1) as f64 } else { 0.0 };
+        let strict = moving.windows(2).all(|w| w[1] > w[0]);
+        let window_mm = (0..n)
+            .map(|j| match window_mm {
+                _ if j < rest => 0.0,
+                Some(w) => w,
+                None if strict => at[j] - at[j - 1],
+                None => mean,
+            })
+            .collect();
+        Self { at_mm: at.to_vec(), window_mm }
+    }
+
+    /// What this instrument would have recorded of a simulated signal `y` at abscissae `u`
+    /// (increasing; each sample the mean over the interval since the previous one, the first the
+    /// state at `u[0]`, as rodbox's direct shear and wall tests record), quantised at `q` (0: not
+    /// quantised). Before `u[0]` the signal is its first sample, beyond the last its last one.
+    pub fn record(&self, u: &[f64], y: &[f64], q: f64) -> Vec<f64> {
+        let n = u.len().min(y.len());
+        if n == 0 {
+            return vec![f64::NAN; self.at_mm.len()];
+        }
+        let (u, y) = (&u[..n], &y[..n]);
+        // the sample whose interval (u[i-1], u[i]] holds x
+        let at = |x: f64| y[u.partition_point(|&a| a < x).min(n - 1)];
+        self.at_mm
+            .iter()
+            .zip(&self.window_mm)
+            .map(|(&b, &w)| {
+                let a = b - w;
+                let v = if w <= 0.0 || !w.is_finite() {
+                    at(b)
+                } else {
+                    let mut acc = 0.0;
+                    if a < u[0] {
+                        acc += y[0] * (b.min(u[0]) - a);
+                    }
+                    let mut i = u.partition_point(|&x| x <= a).max(1);
+                    while i < n && u[i - 1] < b {
+                        let (lo, hi) = (u[i - 1].max(a), u[i].min(b));
+                        if hi > lo {
+                            acc += y[i] * (hi - lo);
+                        }
+                        i += 1;
+                    }
+                    if b > u[n - 1] {
+                        acc += y[n - 1] * (b - u[n - 1].max(a));
+                    }
+                    acc / w
+                };
+                if q > 0.0 {
+                    (v / q).round() * q
+                } else {
+                    v
+                }
+            })
+            .collect()
+    }
+}
+
 fn s0(l: f64) -> f64 {
     (0.2f64).min(l / 10.0)
 }
@@ -132,6 +255,13 @@ fn slope_over(u: &[f64], tau: &[f64], x: f64, tol: f64) -> (f64, usize) {
     (if sxx > 0.0 { sxy / sxx } else { f64::NAN }, k)
 }
 
+/// Index of the peak's position: the first sample of the running mean `sm` within 1 % of its
+/// peak (stable where two peaks are nearly equal; the argmax would jump between them).
+fn peak_index(sm: &[f64], peak: f64) -> usize {
+    let thr = peak - 0.01 * peak.abs();
+    sm.iter().position(|&t| t >= thr).unwrap_or(0)
+}
+
 /// Features of one curve: u (mm), τ (kPa), v (mm, may be empty).
 pub fn features(u: &[f64], tau: &[f64], v: &[f64]) -> Features {
     let n = u.len().min(tau.len());
@@ -141,19 +271,14 @@ pub fn features(u: &[f64], tau: &[f64], v: &[f64]) -> Features {
     let (slope, _) = slope_over(u, tau, s0(l), tol);
     let (early, _) = slope_over(u, tau, se(u, l), tol);
     let sm = running_mean(tau, 5);
-    let (mut ip, mut peak) = (0, f64::NEG_INFINITY);
-    for (i, &t) in sm.iter().enumerate() {
-        if t > peak {
-            peak = t;
-            ip = i;
-        }
-    }
+    let peak = sm.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let ip = peak_index(&sm, peak);
     let (soft_mean, _) = mean_where(u, tau, 0.25 * l, 0.5 * l);
     let (resid, _) = mean_where(u, tau, 2.0 * l / 3.0, l);
     let (maxd, endd) = if v.len() >= n && n > 0 {
         let vm = running_mean(&v[..n], 5);
         let maxd = vm.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        (maxd, mean_where(u, &v[..n], 0.95 * l, l).0)
+        (maxd, mean_where(u, &v[..n], 2.0 * l / 3.0, l).0)
     } else {
         (f64::NAN, f64::NAN)
     };
@@ -194,6 +319,6 @@ pub fn feature_sd(u: &[f64], tau: &[f64], v: &[f64]) -> [f64; NF] {
     let soft_sd = (peak_sd * peak_sd + st * st / count(0.25 * l, 0.5 * l)).sqrt();
     let res_sd = st / count(2.0 * l / 3.0, l).sqrt();
     let maxd_sd = sv / 5f64.sqrt();
-    let endd_sd = sv / count(0.95 * l, l).sqrt();
+    let endd_sd = sv / count(2.0 * l / 3.0, l).sqrt();
     [slope_sd, peak_sd, pu_sd, soft_sd, res_sd, maxd_sd, endd_sd, early_sd]
 }

@@ -64,11 +64,12 @@ pub mod wall_fit;
 pub mod wall_recording;
 
 pub use diagnose::{diagnose, Candidate, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis, Params};
-pub use features::{feature_sd, features, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
+pub use features::{feature_sd, features, quantum, Features, Instrument, FEATURE_NAMES, FEATURE_UNITS, NF};
 pub use prove::{prove, Hidden, ProveConfig, ProveReport};
 pub use recording::{normal_stress_from_name, parse_recording, Recording, RecordingError};
 pub use wall_diagnose::{
-    diagnose_wall, scenario_norm, WallDiagnoseConfig, WallDiagnosis, WallHoldout, WallMismatch, WallRegionRow,
+    diagnose_wall, infer_branch, scenario_norm, WallBranch, WallDiagnoseConfig, WallDiagnosis, WallHoldout,
+    WallMismatch, WallRegionRow,
 };
 pub use wall_recording::{parse_wall_recording, wall_features, WallFeatures, WallNorm, WallRecording};
 

@@ -77,9 +77,33 @@ impl Diagnosis {
         } else {
             let _ = writeln!(
                 s,
-                "Base calibration: μ = {:.3} (loss < min + 1 over [{:.3}, {:.3}]).\n",
+                "Base calibration: μ = {:.4} [{:.4}, {:.4}] (golden section; the range of the evaluated μ within the \
+                 profile threshold).\n",
                 self.base_mu.value, self.base_mu.interval[0], self.base_mu.interval[1]
             );
+        }
+        if !self.base_shift.is_empty() {
+            s.push_str(
+                "How far the base calibration moved the scenario's parameters:\n\n| parameter | scenario | calibrated | \
+                 shift | relative | interval | scenario's value inside |\n|---|---|---|---|---|---|---|\n",
+            );
+            for p in &self.base_shift {
+                let g = |v: f64| if p.unit == "-" { format!("{v:.4}") } else { format!("{v:.4e}") };
+                let _ = writeln!(
+                    s,
+                    "| {} ({}) | {} | {} | {} | {:+.1} % | [{}, {}] | {} |",
+                    p.name,
+                    p.unit,
+                    g(p.scenario),
+                    g(p.calibrated),
+                    g(p.shift),
+                    100.0 * p.relative,
+                    g(p.interval[0]),
+                    g(p.interval[1]),
+                    if p.scenario_within { "yes" } else { "no" }
+                );
+            }
+            s.push('\n');
         }
         s.push_str("## Final parameters\n\n| parameter | value | interval | unit |\n|---|---|---|---|\n");
         for p in &self.fitted {

@@ -44,8 +44,10 @@
 //! displacement per recording, with the final model where one was fitted ([`WallDiagnosis::write`]).
 
 use crate::diagnose::{AlsoConsistent, Candidate, CandidateResult, DiagnoseError, Errors, FittedParameter};
-use crate::features::{mean_var, noise_sd, running_mean};
-use crate::wall_recording::{wall_features, WallNorm, WallRecording, WALL_FEATURE_NAMES, WALL_FEATURE_UNITS};
+use crate::features::{mean_var, noise_sd, quantum, running_mean, Instrument};
+use crate::wall_recording::{
+    at_rest_records, k0_records, starts_at_rest, WallNorm, WallRecording, WALL_FEATURE_NAMES, WALL_FEATURE_UNITS,
+};
 use rayon::prelude::*;
 use rodbox_plot::{Chart, Series};
 use rodbox_scenarios::wall::{self, BackfillPacking, WallMode, WallTestSpec};
@@ -103,6 +105,36 @@ pub struct WallDiagnoseConfig {
     /// Δχ² of the magnitude interval before the reduced-chi-square scaling (default 4: 2 sd).
     #[serde(default = "default_delta_chi2")]
     pub interval_delta_chi2: f64,
+    /// The branch of each recording, in order, as declared by the user (`--branch`); empty: each
+    /// is inferred ([`infer_branch`]).
+    #[serde(default)]
+    pub branches: Vec<WallBranch>,
+    /// Averaging window of every record (mm of wall displacement; `--window-mm`); None: each
+    /// record's spacing ([`Instrument::of`]).
+    #[serde(default)]
+    pub window_mm: Option<f64>,
+}
+
+/// The branch of a wall recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum WallBranch {
+    /// The wall moves away from the backfill.
+    Active,
+    /// The wall moves into the backfill.
+    Passive,
+}
+
+impl std::str::FromStr for WallBranch {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim().to_lowercase().as_str() {
+            "active" => Ok(Self::Active),
+            "passive" => Ok(Self::Passive),
+            o => Err(format!("branch `{o}`: expected active or passive")),
+        }
+    }
 }
 
 /// The branch of the wall test held out for validation.
@@ -150,6 +182,8 @@ impl Default for WallDiagnoseConfig {
             mu_factors: default_mu_factors(),
             refine_iters: default_refine_iters(),
             interval_delta_chi2: default_delta_chi2(),
+            branches: Vec::new(),
+            window_mm: None,
         }
     }
 }
@@ -287,20 +321,17 @@ pub fn branch_features(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
 }
 
 /// Noise sd of each region of a recording (order of [`WALL_FEATURE_NAMES`]): the robust scatter
-/// of K about its running mean ([`noise_sd`]) divided by √(samples averaged); K0's also carries
-/// its sampling: the change of its mean if the next sample beyond its window (|u| ≤ 2 % of the
-/// travel) were in it, `|K_next − K0|/(n0 + 1)` — on a passive branch of a stiff backfill K climbs
-/// from 0.2 to 40 within that window, so K0 depends on how many samples it holds (one more
-/// sample made the simulator's own recording miss its realisations by 14 sd). The mobilisation
-/// displacement's is half the |u| range over which the running mean lies within 2 sd of its goal,
-/// at least one sample spacing.
+/// of K about its running mean ([`noise_sd`]) divided by √(records averaged) — K0's over its
+/// records ([`k0_records`]), the residual's over the last third, √5 for the plateau
+/// or peak. The mobilisation displacement's is half the |u| range over which the running mean lies
+/// within 2 sd of its goal, at least one record spacing.
 pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
     let n = u_mm.len().min(k.len());
     let (u, k) = (&u_mm[..n], &k[..n]);
     let s = noise_sd(k);
     let umax = u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
     let count = |pred: &dyn Fn(f64) -> bool| u.iter().filter(|x| pred(x.abs())).count().max(1) as f64;
-    let n0 = count(&|a| a <= 0.02 * umax);
+    let n0 = k0_records(u) as f64;
     let nres = count(&|a| a >= 2.0 / 3.0 * umax);
     let ext_sd = s / 5f64.sqrt();
     let v = branch_features(u, k, active);
@@ -316,11 +347,7 @@ pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
         (0.5 * (hi - lo)).max(spacing)
     };
     let (plateau_sd, peak_sd) = if active { (ext_sd, f64::NAN) } else { (f64::NAN, ext_sd) };
-    let next = (0..n)
-        .filter(|&i| u[i].abs() > 0.02 * umax)
-        .min_by(|&a, &b| u[a].abs().total_cmp(&u[b].abs()))
-        .map_or(v[0], |i| k[i]);
-    let k0_sd = ((s * s) / n0 + ((next - v[0]) / (n0 + 1.0)).powi(2)).sqrt();
+    let k0_sd = s / n0.sqrt();
     [k0_sd, mob_sd, plateau_sd, peak_sd, s / nres.sqrt()]
 }
 
@@ -332,30 +359,6 @@ fn spacing(u: &[f64]) -> f64 {
     }
     d.sort_by(|a, b| a.total_cmp(b));
     d[d.len() / 2]
-}
-
-/// The quantum of a recorded signal: the smallest gap between its distinct values when every
-/// value is a whole multiple of it (a quantised recording), else 0.
-fn quantum(x: &[f64]) -> f64 {
-    let mut v: Vec<f64> = x.iter().copied().filter(|a| a.is_finite()).collect();
-    v.sort_by(|a, b| a.total_cmp(b));
-    let scale = v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-    if scale == 0.0 {
-        return 0.0;
-    }
-    let q = v.windows(2).map(|w| w[1] - w[0]).filter(|&d| d > 1e-12 * scale).fold(f64::INFINITY, f64::min);
-    if !q.is_finite() {
-        return 0.0;
-    }
-    let whole = v.iter().all(|a| {
-        let r = a / q;
-        (r - r.round()).abs() < 1e-6 * r.abs().max(1.0)
-    });
-    if whole {
-        q
-    } else {
-        0.0
-    }
 }
 
 /// A lower bound of the settled backfill height (m): the rods' area over the box width (a
@@ -373,6 +376,54 @@ fn height_lower_bound(spec: &WallTestSpec) -> f64 {
         BackfillPacking::Disks { disks } => disks.iter().map(|k| std::f64::consts::PI * k.radius * k.radius).sum(),
     };
     a / w
+}
+
+/// The branch of a wall recording whose branch was not declared (`true`: active), and how it was
+/// read; `Err` with the reason where it cannot be told:
+/// * displacements of both signs, or negative ones, carry the sign convention (+ away from the
+///   backfill; a magnitude is never negative): the sign at the largest |u| decides;
+/// * all displacements ≥ 0 may be a magnitude (both branches written positive): K's shape against
+///   its at-rest record decides — K falling below it is active, rising above it passive — where
+///   one excursion of the 5-record running mean exceeds 3 noise sd of that mean and twice the
+///   other excursion; where neither does, the branch cannot be told (`Err`: declare it). A
+///   recording without an at-rest record (its first record has already moved: K's first value is
+///   not the state the branch departs from, and a model's active curve can dip at its first record
+///   and rise after it) is taken as active by the sign convention, and the reason says so.
+pub fn infer_branch(u_mm: &[f64], k: &[f64]) -> Result<(bool, String), String> {
+    let n = u_mm.len().min(k.len());
+    let (u, k) = (&u_mm[..n], &k[..n]);
+    let (i, umax) =
+        u.iter().enumerate().fold((0, 0.0f64), |(bi, bu), (i, &x)| if x.abs() > bu { (i, x.abs()) } else { (bi, bu) });
+    if u.iter().any(|&x| x < -1e-12 * umax) {
+        return Ok((u[i] > 0.0, "from the sign of the displacement (+ away from the backfill)".into()));
+    }
+    let rest = at_rest_records(u);
+    if !starts_at_rest(u) || rest >= n {
+        return Ok((
+            true,
+            "active by the sign convention (+ away from the backfill): every displacement is >= 0 and the recording \
+             has no at-rest record to read K's shape against; declare the branch (--branch) if the displacement is a \
+             magnitude"
+                .into(),
+        ));
+    }
+    let k0 = k[..rest].iter().sum::<f64>() / rest as f64;
+    let run = running_mean(&k[rest..], 5);
+    let s = noise_sd(&k[rest..]) / 5f64.sqrt();
+    let fall = (k0 - run.iter().cloned().fold(f64::INFINITY, f64::min)).max(0.0);
+    let rise = (run.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - k0).max(0.0);
+    let shape = format!("K from its at-rest {k0:.4}: falls by {fall:.4}, rises by {rise:.4} (noise sd {s:.4})");
+    if fall > 3.0 * s && fall > 2.0 * rise {
+        Ok((true, format!("read from K's shape (every displacement is >= 0, read as a magnitude): {shape}")))
+    } else if rise > 3.0 * s && rise > 2.0 * fall {
+        Ok((false, format!("read from K's shape (every displacement is >= 0, read as a magnitude): {shape}")))
+    } else {
+        Err(format!(
+            "column wall_displacement: every displacement is >= 0 (a magnitude?) and K's shape does not tell the \
+             branch ({shape}; needed: one excursion above 3 noise sd and twice the other); declare it with --branch \
+             active|passive"
+        ))
+    }
 }
 
 /// The scenario of realisation `seed` in the given branch, to a displacement of `umax_mm`.
@@ -437,7 +488,32 @@ pub(crate) fn simulate(
     if reached + tol < umax_mm {
         notes.push(format!("the simulation reached {reached:.4} mm of the recording's {umax_mm:.4} mm"));
     }
-    Ok((WallCurve { u_mm: u[..keep].to_vec(), k: k[..keep].to_vec() }, notes))
+    // the settled state before the wall moves (K0 of the at-rest window), as a recording's first record
+    let mut cu = vec![0.0];
+    cu.extend_from_slice(&u[..keep]);
+    let mut ck = vec![r.k0];
+    ck.extend_from_slice(&k[..keep]);
+    Ok((WallCurve { u_mm: cu, k: ck }, notes))
+}
+
+/// A simulated curve as the recording's instrument would have recorded it: K sampled at the
+/// recording's |u| (`inst`, abscissae as magnitudes along the wall's path), each record the mean
+/// over its window, quantised at `qk` ([`Instrument::record`]). Empty where the run failed.
+pub(crate) fn as_recorded(c: &WallCurve, inst: &Instrument, qk: f64) -> WallCurve {
+    if c.u_mm.is_empty() {
+        return WallCurve::default();
+    }
+    let ua: Vec<f64> = c.u_mm.iter().map(|x| x.abs()).collect();
+    WallCurve { u_mm: inst.at_mm.clone(), k: inst.record(&ua, &c.k, qk) }
+}
+
+/// The region values of a simulated curve on the recording's instrument (+∞ where the run failed).
+pub(crate) fn recorded_features(c: &WallCurve, inst: &Instrument, qk: f64, active: bool) -> [f64; 5] {
+    if c.u_mm.is_empty() {
+        return [f64::INFINITY; 5];
+    }
+    let r = as_recorded(c, inst, qk);
+    branch_features(&r.u_mm, &r.k, active)
 }
 
 /// The normalisation `K = 2F/(γ·H²·t)` of the scenario's own settled backfill (realisation
@@ -478,32 +554,30 @@ pub fn diagnose_wall(
     // branch and travel of each recording; recordings with the same pair share their simulations
     let mut keys: Vec<(bool, f64)> = Vec::new();
     let mut rec_key = Vec::new();
-    for r in recordings {
-        let (i, umax) = r
-            .u_mm
-            .iter()
-            .enumerate()
-            .fold((0, 0.0f64), |(bi, bu), (i, &u)| if u.abs() > bu { (i, u.abs()) } else { (bi, bu) });
+    if !cfg.branches.is_empty() && cfg.branches.len() != recordings.len() {
+        return Err(DiagnoseError::Input(format!(
+            "branches: {} given for {} recordings; give one per recording, in order, or none (inferred)",
+            cfg.branches.len(),
+            recordings.len()
+        )));
+    }
+    for (ri, r) in recordings.iter().enumerate() {
+        let umax = r.u_mm.iter().fold(0.0f64, |a, u| a.max(u.abs()));
         if umax <= 0.0 || !umax.is_finite() {
             return Err(DiagnoseError::Input(format!(
                 "{}: column wall_displacement: largest |displacement| {umax} mm; the wall never moved",
                 r.name
             )));
         }
-        let active = r.u_mm[i] > 0.0;
-        let by_k = wall_features(&r.u_mm, &r.k).active;
-        if by_k != active {
-            notes.push(format!(
-                "{}: the displacement ({:+.4} mm at its largest) makes it {}, K's shape (residual {} K0) reads {}; {} \
-                 was simulated (the recording's sign convention: + away from the backfill)",
-                r.name,
-                r.u_mm[i],
-                if active { "active" } else { "passive" },
-                if by_k { "below" } else { "above" },
-                if by_k { "active" } else { "passive" },
-                if active { "active" } else { "passive" },
-            ));
-        }
+        let active = match cfg.branches.get(ri) {
+            Some(b) => *b == WallBranch::Active,
+            None => {
+                let (a, how) =
+                    infer_branch(&r.u_mm, &r.k).map_err(|why| DiagnoseError::Input(format!("{}: {why}", r.name)))?;
+                notes.push(format!("{}: {} branch, {how}", r.name, if a { "active" } else { "passive" }));
+                a
+            }
+        };
         let key = (active, umax);
         let k = keys.iter().position(|&x| x == key).unwrap_or_else(|| {
             keys.push(key);
@@ -554,9 +628,12 @@ pub fn diagnose_wall(
         let real: Vec<&WallCurve> = sims[key * ns..(key + 1) * ns].iter().map(|s| &s.0).collect();
         let fr = branch_features(&r.u_mm, &r.k, active);
         let sdr = wall_feature_sd(&r.u_mm, &r.k, active);
-        let fs: Vec<[f64; 5]> = real.iter().map(|c| branch_features(&c.u_mm, &c.k, active)).collect();
         let qk = quantum(&r.k);
-        let qu2 = spacing(&r.u_mm).powi(2) + real.iter().map(|c| spacing(&c.u_mm)).fold(0.0f64, f64::max).powi(2);
+        let ua: Vec<f64> = r.u_mm.iter().map(|x| x.abs()).collect();
+        let inst = Instrument::of(&ua, cfg.window_mm);
+        let fs: Vec<[f64; 5]> = real.iter().map(|c| recorded_features(c, &inst, qk, active)).collect();
+        // both sides are sampled at the recording's abscissae: its spacing on each
+        let qu2 = 2.0 * spacing(&r.u_mm).powi(2);
         let mut zs = [f64::NAN; 5];
         let mut sd_eval = [f64::NAN; 5];
         let mut var_sim = [f64::NAN; 5];
@@ -656,6 +733,8 @@ pub fn diagnose_wall(
         targets.push(crate::wall_fit::Target {
             key,
             active,
+            inst,
+            qk,
             features: fr,
             sd: std::array::from_fn(|j| if ok(sd_eval[j]) && fr[j].is_finite() { sd_eval[j] } else { f64::NAN }),
             var_sim,
@@ -695,7 +774,7 @@ pub fn diagnose_wall(
         for (ti, ((r, t), cs)) in recordings.iter().zip(&targets).zip(curves.iter_mut()).enumerate() {
             let c = &f.final_curves[t.key];
             cs.final_model = Some(c.clone());
-            let ff = if c.u_mm.is_empty() { [f64::NAN; 5] } else { branch_features(&c.u_mm, &c.k, t.active) };
+            let ff = if c.u_mm.is_empty() { [f64::NAN; 5] } else { recorded_features(c, &t.inst, t.qk, t.active) };
             let sd = f.sd[ti];
             for j in (0..5).filter(|&j| sd[j].is_finite()) {
                 let base = residuals.iter().find(|w| w.curve == r.name && w.region == WALL_FEATURE_NAMES[j]);

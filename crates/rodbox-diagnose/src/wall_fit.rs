@@ -38,7 +38,8 @@ use crate::diagnose::{
     DiagnoseError, Errors, FittedParameter, Indistinguishable, Params,
 };
 use crate::features::mean_var;
-use crate::wall_diagnose::{branch_features, realisation_spec, simulate, WallCurve, WallDiagnoseConfig, WallHoldout};
+use crate::features::Instrument;
+use crate::wall_diagnose::{realisation_spec, recorded_features, simulate, WallCurve, WallDiagnoseConfig, WallHoldout};
 use rayon::prelude::*;
 use rodbox_scenarios::wall::{BackfillPacking, WallTestSpec};
 use rodbox_scenarios::{Control, ScenarioError};
@@ -53,6 +54,10 @@ pub(crate) struct Target {
     pub key: usize,
     /// Active branch.
     pub active: bool,
+    /// The recording's instrument: a simulated curve is compared as it would have recorded it.
+    pub inst: Instrument,
+    /// The recording's K quantum (0: not quantised).
+    pub qk: f64,
     /// Recorded region values.
     pub features: [f64; 5],
     /// sd of one evaluation's residual per region (NaN: the region is not compared).
@@ -152,10 +157,12 @@ impl Evaluator<'_> {
         Ok(c)
     }
 
-    /// Region values of key `k` at `p` on packing seed `seed` (+∞ where the run failed).
-    fn features(&self, k: usize, p: &Params, seed: u64) -> Result<[f64; 5], DiagnoseError> {
-        let c = self.curve(k, p, seed)?;
-        Ok(if c.u_mm.is_empty() { [f64::INFINITY; 5] } else { branch_features(&c.u_mm, &c.k, self.keys[k].0) })
+    /// Region values of recording `i` at `p` on packing seed `seed`: its key's curve as its
+    /// instrument would have recorded it (+∞ where the run failed).
+    fn features(&self, i: usize, p: &Params, seed: u64) -> Result<[f64; 5], DiagnoseError> {
+        let t = &self.targets[i];
+        let c = self.curve(t.key, p, seed)?;
+        Ok(recorded_features(&c, &t.inst, t.qk, t.active))
     }
 
     /// z of every region of the recordings `set` at each of `points` against the sd `sd` (one
@@ -164,15 +171,21 @@ impl Evaluator<'_> {
         let mut ks: Vec<usize> = set.iter().map(|&i| self.targets[i].key).collect();
         ks.sort_unstable();
         ks.dedup();
+        // the curves in parallel (one per key and point; recordings of one key share it), then
+        // each recording's features on its own instrument from the memo
         let jobs: Vec<(usize, Params)> = points.iter().flat_map(|p| ks.iter().map(move |&k| (k, *p))).collect();
-        let feats: Vec<[f64; 5]> =
-            jobs.par_iter().map(|(k, p)| self.features(*k, p, self.cfg.seed)).collect::<Result<_, _>>()?;
+        jobs.par_iter().map(|(k, p)| self.curve(*k, p, self.cfg.seed).map(|_| ())).collect::<Result<(), _>>()?;
+        let feats: Vec<Vec<[f64; 5]>> = points
+            .iter()
+            .map(|p| set.iter().map(|&i| self.features(i, p, self.cfg.seed)).collect::<Result<_, _>>())
+            .collect::<Result<_, _>>()?;
         Ok((0..points.len())
             .map(|pi| {
                 set.iter()
-                    .flat_map(|&i| {
+                    .enumerate()
+                    .flat_map(|(si, &i)| {
                         let t = &self.targets[i];
-                        let f = feats[pi * ks.len() + ks.iter().position(|&k| k == t.key).expect("key")];
+                        let f = feats[pi][si];
                         let s = sd[i];
                         (0..5).filter(move |&j| s[j].is_finite()).map(move |j| (f[j] - t.features[j]) / s[j])
                     })
@@ -302,13 +315,16 @@ pub(crate) fn fit_wall(
         ctl.report(0.9, "wall fit: scatter at the fit");
         let ns = cfg.scatter_seeds.max(2) as u64;
         let jobs: Vec<(usize, u64)> = (0..keys.len()).flat_map(|k| (0..ns).map(move |s| (k, s))).collect();
-        let feats: Vec<[f64; 5]> =
-            jobs.par_iter().map(|&(k, s)| ev.features(k, pc, cfg.seed + s)).collect::<Result<_, _>>()?;
+        jobs.par_iter().map(|&(k, s)| ev.curve(k, pc, cfg.seed + s).map(|_| ())).collect::<Result<(), _>>()?;
+        let feats: Vec<[f64; 5]> = (0..targets.len())
+            .flat_map(|i| (0..ns).map(move |s| (i, s)))
+            .map(|(i, s)| ev.features(i, pc, cfg.seed + s))
+            .collect::<Result<_, _>>()?;
         let mut raised = Vec::new();
         for (i, t) in targets.iter().enumerate() {
             for j in (0..5).filter(|&j| sd0[i][j].is_finite()) {
                 let v: Vec<f64> =
-                    (0..ns as usize).map(|s| feats[t.key * ns as usize + s][j]).filter(|x| x.is_finite()).collect();
+                    (0..ns as usize).map(|s| feats[i * ns as usize + s][j]).filter(|x| x.is_finite()).collect();
                 let (_, var) = mean_var(&v);
                 if var.is_nan() {
                     continue;

@@ -178,6 +178,35 @@ pub fn parse_wall_recording(
     Ok(rec)
 }
 
+/// Number of leading records at the curve's first abscissa (at least 1 for a non-empty curve): the
+/// at-rest state of a recording that logs it once or several times before the wall moves.
+pub fn at_rest_records(u_mm: &[f64]) -> usize {
+    let Some(&u0) = u_mm.first() else { return 0 };
+    let scale = u_mm.iter().fold(0.0f64, |a, u| a.max(u.abs()));
+    u_mm.iter().take_while(|&&u| (u - u0).abs() <= 1e-12 * scale).count().max(1)
+}
+
+/// Whether the curve's first record is at rest: its |u| is within half the mean record spacing
+/// of zero (a recording that logs the state before the wall moves; a simulated curve's settled
+/// state).
+pub fn starts_at_rest(u_mm: &[f64]) -> bool {
+    let gaps: Vec<f64> = u_mm.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|&d| d > 0.0).collect();
+    let gap = gaps.iter().sum::<f64>() / gaps.len().max(1) as f64;
+    u_mm.first().is_some_and(|&x| x.abs() <= 0.5 * gap)
+}
+
+/// Number of records that K0 averages: the at-rest records ([`at_rest_records`]) where the curve
+/// starts at rest ([`starts_at_rest`]), else its first two records — the earliest state it
+/// recorded, compared with the simulation sampled at the same abscissae (a count of records, so
+/// its content does not depend on the travel).
+pub fn k0_records(u_mm: &[f64]) -> usize {
+    if starts_at_rest(u_mm) {
+        at_rest_records(u_mm)
+    } else {
+        u_mm.len().min(2)
+    }
+}
+
 /// Names of the wall features, in [`WallFeatures::values`] order.
 pub const WALL_FEATURE_NAMES: [&str; 5] =
     ["k0", "mobilisation_displacement", "active_plateau", "passive_peak", "residual"];
@@ -195,12 +224,19 @@ pub struct WallFeatures {
 }
 
 /// Region features of a wall curve (u in mm, + away from the backfill, and K):
-/// * `k0`: mean K over the samples with |u| <= 2 % of the largest |u| (at least the first);
+/// * `k0`: the at-rest state — the mean K of the leading records at the curve's first abscissa
+///   (a recording's record(s) before the wall moves; a simulated curve's settled state). It is
+///   defined by the state, not by a window of a fraction of the largest |u|, whose content depends
+///   on the sampling density (a recording with one record every 52 µm and a simulation with one
+///   every 3 µm held different states in the same 2 % window). Where the first record is not at
+///   rest, K0 is the mean of the first two records ([`k0_records`]): the simulation sampled at
+///   the same abscissae ([`crate::features::Instrument`]) gives the same quantity;
 /// * the branch is active when the residual (mean K over the last third of |u|) is below K0;
-/// * `active_plateau`: the lowest 5-sample running mean of K (active branch);
-/// * `passive_peak`: the highest 5-sample running mean of K (passive branch);
+/// * `active_plateau`: the lowest 5-sample running mean of K, K0 included (the lowest K of the
+///   path: on a curve that never falls below its at-rest value it is K0);
+/// * `passive_peak`: the highest 5-sample running mean of K, K0 included;
 /// * `mobilisation_displacement`: the first |u| at which K has covered 90 % of the way from K0 to
-///   the plateau (active) or the peak (passive);
+///   the plateau (active) or the peak (passive); |u| of the first record where the extreme is K0;
 /// * `residual`: mean K over the last third of |u|.
 pub fn wall_features(u_mm: &[f64], k: &[f64]) -> WallFeatures {
     wall_features_on(u_mm, k, None)
@@ -217,8 +253,8 @@ pub fn wall_features_on(u_mm: &[f64], k: &[f64], branch: Option<bool>) -> WallFe
         return nan;
     }
     let umax = u_mm[..n].iter().fold(0.0f64, |a, u| a.max(u.abs()));
-    let near: Vec<f64> = (0..n).filter(|&i| u_mm[i].abs() <= 0.02 * umax).map(|i| k[i]).collect();
-    let k0 = if near.is_empty() { k[0] } else { near.iter().sum::<f64>() / near.len() as f64 };
+    let rest = k0_records(&u_mm[..n]);
+    let k0 = k[..rest].iter().sum::<f64>() / rest as f64;
     let last: Vec<f64> = (0..n).filter(|&i| u_mm[i].abs() >= 2.0 / 3.0 * umax).map(|i| k[i]).collect();
     let residual = last.iter().sum::<f64>() / last.len().max(1) as f64;
     let run: Vec<f64> = (0..n)
@@ -230,17 +266,21 @@ pub fn wall_features_on(u_mm: &[f64], k: &[f64], branch: Option<bool>) -> WallFe
         .collect();
     let active = branch.unwrap_or(residual < k0);
     let (plateau, peak, target) = if active {
-        let m = run.iter().cloned().fold(f64::INFINITY, f64::min);
+        let m = run.iter().cloned().fold(k0, f64::min);
         (m, f64::NAN, m)
     } else {
-        let m = run.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let m = run.iter().cloned().fold(k0, f64::max);
         (f64::NAN, m, m)
     };
     let goal = k0 + 0.9 * (target - k0);
-    let mob = (0..n)
-        .find(|&i| if active { run[i] <= goal } else { run[i] >= goal })
-        .or_else(|| run.iter().position(|&r| r == target))
-        .map(|i| u_mm[i].abs())
-        .unwrap_or(f64::NAN);
+    let mob = if target == k0 {
+        u_mm[0].abs()
+    } else {
+        (0..n)
+            .find(|&i| if active { run[i] <= goal } else { run[i] >= goal })
+            .or_else(|| run.iter().position(|&r| r == target))
+            .map(|i| u_mm[i].abs())
+            .unwrap_or(f64::NAN)
+    };
     WallFeatures { active, values: [k0, mob, plateau, peak, residual] }
 }
