@@ -512,7 +512,7 @@ impl CandidateResult {
     }
 
     /// One row of the candidates' Markdown table (the kn/ks-scale column where `stiffness`):
-    /// candidate (parameter, unit), value, interval, μ, [scale,] fitted loss, held-out loss,
+    /// candidate (parameter, unit), value, interval, μ, \[scale,\] fitted loss, held-out loss,
     /// held-out gain ± SE, BIC base → candidate, accepted.
     pub fn markdown_row(&self, stiffness: bool) -> String {
         format!(

@@ -7,15 +7,20 @@
 //! ## Method
 //! 1. **Read** the recordings ([`recording`]): CSV with unit-tagged headers (m/mm, Pa/kPa),
 //!    overrides `quantity=HEADER`, normal stress given or from the file name `sigma_<Pa>.csv`.
-//! 2. **Features** per curve ([`features`](mod@features)): initial slope, peak and its displacement, post-peak
-//!    softening, residual, largest and final dilation, early slope (the first 0.05 mm). Each is compared through a standardised
+//! 2. **Features** per curve ([`features`](mod@features)): initial slope, peak and its displacement (the first u
+//!    within 1 % of the peak), post-peak softening, residual, largest and late dilation (means over the
+//!    last third), early slope (the first 0.05 mm), computed on the recording and on the simulated curve
+//!    as the recording's instrument would have recorded it ([`Instrument`]: its abscissae, averaging
+//!    windows and quantum). Each is compared through a standardised
 //!    residual `z = (sim − rec) / sd`, `sd² = sd_sim² + sd_rec² + (tol·scale)² + q²/12`: `sd_sim` from
 //!    `scatter_seeds` simulations on packings jittered by `jitter_d` rod diameters (the failure of a
 //!    crystal is chaotic), `sd_rec` from the recording's own scatter about its running mean, a
 //!    model-form tolerance `tol` (2 % of the feature's mean magnitude) and the quantisation `q`.
 //! 3. **Base calibration**: μ by golden-section search on `mu_range`, loss = Σ z² over the fitted
 //!    curves; one normal stress (default the second highest) is held out. The interval is the range
-//!    of evaluated μ where the loss is below its minimum + 1.
+//!    of evaluated μ where the loss is below min + Δ·max(1, χ²_min/dof), and the diagnosis reports
+//!    how far the calibration moved μ (and kn, ks) from the scenario's values
+//!    ([`diagnose::ParameterShift`]).
 //! 4. **Candidates** the engine models ([`Candidate`]): cohesion (constant pull-off f0), rolling
 //!    resistance (μ_r), wall friction, end friction of the rods on the side plates (μ_end·λ, the
 //!    plate pressure λ·σ_n so the friction is proportional to the normal stress), Hertz-type

@@ -1,23 +1,27 @@
 //! Where a simulated retaining-wall test differs from a recorded one ("locate the mismatch").
 //!
-//! The direct shear diagnosis ([`crate::diagnose`]) compares region features through standardised
+//! The direct shear diagnosis ([`crate::diagnose()`]) compares region features through standardised
 //! residuals, calibrates μ and fits candidate physics. The retaining-wall test had a reader
 //! ([`crate::wall_recording`]) but nothing that said *where* the model misses a wall recording;
 //! this module is that first step, with the same residual conventions, so a wall recording can be
 //! read against the base model before any candidate is fitted to it:
 //!
-//! 1. For each recording (one wall movement) the **branch** is the sign of the displacement at its
-//!    largest |u| (the reader's convention: + away from the backfill is active). The K-based
-//!    reading of [`wall_features`] (active when the residual is below K0) is reported beside it and a
-//!    disagreement is noted: the model's own active curves can end above their first samples
-//!    (K dips elastically, then rises with the wall travel), which that rule reads as passive.
+//! 1. For each recording (one wall movement) the **branch** is the one declared
+//!    ([`WallDiagnoseConfig::branches`], the CLI's `--branch`), else [`infer_branch`]: the sign of
+//!    the displacement where it carries one (+ away from the backfill is active), K's shape
+//!    against its at-rest record where every displacement is ≥ 0 (a magnitude), refused where
+//!    neither tells. How each was read is noted.
 //! 2. The scenario's base model is run in that mode to the recording's largest |u| on
 //!    `scatter_seeds` packing realisations (the packing's own seed where it has one — random,
 //!    deposited, imperfect square — else `jitter_seed` with a 1e-4 d jitter), in parallel and
 //!    collected in order, so results do not depend on the thread count. The wall travel is sized
 //!    on a lower bound of the settled height (the rods' area over the box width) and the curve is
 //!    cut at the recording's largest |u|.
-//! 3. Features of each realisation and of the recording on the recording's branch (K0,
+//! 3. Each simulated curve starts with its settled at-rest state and is turned into what the
+//!    recording's instrument would have recorded ([`Instrument`]: the recording's |u|, each
+//!    record the mean over its window, its K quantum). Features of each realisation and of the
+//!    recording on the recording's branch (K0 — the at-rest state, see
+//!    [`crate::wall_recording::wall_features`] —,
 //!    mobilisation displacement, active plateau or passive peak, residual), the realisations'
 //!    mean and sample sd per region, and `z = (sim_mean − rec) / sd` with
 //!    `sd² = sd_sim²·(1 + 1/n) + sd_rec² + (tol·|rec|)² + q²/12`: `sd_sim` the realisations'
@@ -25,8 +29,8 @@
 //!    `sd_rec` the recording's noise (robust MAD scatter of K about its 5-sample running mean,
 //!    [`noise_sd`]) propagated to each region by the number of samples it averages, as
 //!    [`crate::features::feature_sd`] does for direct shear, `tol` the model-form tolerance and q
-//!    the quantisation (the recording's K quantum, or for the displacement the sample spacings of
-//!    the recording and of the simulation).
+//!    the quantisation (the recording's K quantum, or for the displacement the record spacing,
+//!    once per side).
 //! 4. Regions with |z| > 2 are the **mismatch**, with their size (simulation − recording) in the
 //!    recording's units. **Rig notes** where the rig is the likelier cause: K0 within 2 sd but the
 //!    mobilisation displacement off by more than 3 sd (wall compliance, how the wall is driven);
@@ -311,7 +315,7 @@ pub struct WallDiagnosis {
     pub curves: Vec<WallCurveSet>,
 }
 
-/// Region values of a wall curve on a given branch: [`wall_features`], with the branch-dependent
+/// Region values of a wall curve on a given branch: [`crate::wall_recording::wall_features`], with the branch-dependent
 /// regions (plateau or peak, mobilisation) recomputed by the same rules when the K-based reading
 /// of the branch differs from `active`. Where the running mean of K never covers 90 % of the way
 /// from K0 to the branch's extreme (the extreme lies on K0's other side), the mobilisation

@@ -1,7 +1,7 @@
 //! Candidate physics fitted to retaining-wall recordings: steps 3–6 of the diagnosis on the wall
 //! test, after [`crate::wall_diagnose`] has located the mismatch.
 //!
-//! Why a module of its own: the direct shear diagnosis ([`crate::diagnose`]) fits candidates to
+//! Why a module of its own: the direct shear diagnosis ([`crate::diagnose()`]) fits candidates to
 //! shear curves at several normal stresses and holds one stress out; a wall recording has no
 //! normal stress to hold out, but two branches (active, passive) that load the backfill along
 //! different stress paths, so the held-out test is a branch. The conventions are the direct shear

@@ -96,7 +96,7 @@ fn coarse_irregular_box_averaged_recording_matches_on_every_feature() {
     let bad: Vec<String> = d
         .residuals_before
         .iter()
-        .filter(|r| !(r.z.abs() < 2.0))
+        .filter(|r| r.z.is_nan() || r.z.abs() >= 2.0)
         .map(|r| format!("{} {} z {:+.2}", r.curve, r.region, r.z))
         .collect();
     assert!(bad.is_empty(), "features beyond |z| 2 on the instrument's own view: {bad:?}");
