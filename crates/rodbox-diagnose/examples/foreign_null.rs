@@ -13,7 +13,7 @@
 //! Environment: `SCATTER_SEEDS` (default 3), `SCATTER_JITTER_D` (default: the jitter of the
 //! evaluations, 1e-4), `SCATTER_DT` (comma-separated time-step safety factors of extra
 //! realisations), `FIT_STIFFNESS=1` (kn/ks with μ, 16 evaluations), `CANDIDATES` (comma-separated
-//! names, default all).
+//! names, default all), `EXCLUDE` (comma-separated features left out of the losses).
 
 use rodbox_contact::{CoulombCap, DampingSpec};
 use rodbox_diagnose::{diagnose_files, Candidate, DiagnoseConfig};
@@ -48,6 +48,9 @@ fn main() {
     }
     if env::<u32>("FIT_STIFFNESS") == Some(1) {
         cfg.stiffness_evals = 16;
+    }
+    if let Ok(v) = std::env::var("EXCLUDE") {
+        cfg.excluded_features = v.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect();
     }
     if let Ok(v) = std::env::var("CANDIDATES") {
         cfg.candidates = Candidate::all().into_iter().filter(|c| v.split(',').any(|n| n.trim() == c.name())).collect();

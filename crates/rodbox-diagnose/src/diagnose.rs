@@ -294,6 +294,12 @@ pub struct DiagnoseConfig {
     /// recorded it ([`Instrument`]).
     #[serde(default)]
     pub window_mm: Option<f64>,
+    /// Features left out of every loss (names of [`FEATURE_NAMES`]; default none). For recordings
+    /// of another code whose post-peak path differs from rodbox's systematically (not within the
+    /// realisation scatter): e.g. `residual` and `late_dilation` for the LAMMPS rig
+    /// (docs/diagnosis.md, "Recordings of other codes"). The rate check still uses every feature.
+    #[serde(default)]
+    pub excluded_features: Vec<String>,
 }
 
 impl Default for DiagnoseConfig {
@@ -322,6 +328,7 @@ impl Default for DiagnoseConfig {
             seed: 1,
             dt_safety: None,
             window_mm: None,
+            excluded_features: Vec::new(),
         }
     }
 }
@@ -1381,7 +1388,11 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             let var_sim = var_sim / cfg.seeds_per_eval.max(1) as f64;
             let tol = cfg.model_tolerance * scale[j];
             let q = if FEATURE_UNITS[j] == "mm" { 0.01 } else { 0.3 };
-            sd[c][j] = (var_sim + rec[c].1[j].powi(2) + tol * tol + q * q / 12.0).sqrt();
+            sd[c][j] = if cfg.excluded_features.iter().any(|x| x == FEATURE_NAMES[j]) {
+                f64::NAN // not compared: its z is NaN, left out of every loss
+            } else {
+                (var_sim + rec[c].1[j].powi(2) + tol * tol + q * q / 12.0).sqrt()
+            };
         }
     }
     let loss_cases = |idx: &[usize], p: Params| -> Result<LossOut, DiagnoseError> {
@@ -1395,8 +1406,10 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     let evals = golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| {
         Ok(loss_cases(&fit_idx, Params { mu, ..p0 })?.0)
     })?;
-    let dof_rec: usize =
-        fit_idx.iter().map(|&c| rec[c].0.values.iter().filter(|v| v.is_finite()).count()).sum::<usize>();
+    let dof_rec: usize = fit_idx
+        .iter()
+        .map(|&c| (0..NF).filter(|&j| rec[c].0.values[j].is_finite() && sd[c][j].is_finite()).count())
+        .sum::<usize>();
     let (mu_g, _, mu_int) = best_and_interval(evals, cfg.interval_delta_chi2, dof_rec.saturating_sub(1) as f64);
     // Joint (μ, stiffness) calibration: Nelder–Mead in (μ, ln s) from the golden-section μ, kn and
     // ks scaled together by s. Its interval on s is the range of the evaluated points whose loss is
