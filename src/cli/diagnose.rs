@@ -28,6 +28,12 @@ pub struct DiagnoseArgs {
     /// (off by default: see docs/diagnosis.md, "Base calibration").
     #[arg(long)]
     fit_stiffness: bool,
+    /// Wall test: the branch of each --recording, in order (active|passive; none: inferred).
+    #[arg(long)]
+    branch: Vec<rodbox_diagnose::WallBranch>,
+    /// Averaging window of every record (mm of displacement; default: each record's spacing).
+    #[arg(long)]
+    window_mm: Option<f64>,
     /// Output folder.
     #[arg(long, default_value = "results/diagnosis")]
     out: PathBuf,
@@ -40,6 +46,9 @@ pub struct DiagnoseArgs {
 pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
     if let Some(s) = a.normal_stress_kpa {
         rodbox_core::check_positive("--normal-stress-kpa", s, "kPa")?;
+    }
+    if let Some(w) = a.window_mm {
+        rodbox_core::check_positive("--window-mm", w, "mm")?;
     }
     for p in a.recording.iter().chain(&a.packing) {
         anyhow::ensure!(p.is_file(), "{}: no such file (given as --recording or --packing)", p.display());
@@ -74,6 +83,7 @@ fn direct_shear(ds: rodbox_scenarios::direct_shear::DirectShearSpec, a: Diagnose
     let cfg = rodbox_diagnose::DiagnoseConfig {
         scenario: ds,
         stiffness_evals: if a.fit_stiffness { 16 } else { 0 },
+        window_mm: a.window_mm,
         ..Default::default()
     };
     let packs: Vec<Option<PathBuf>> =
@@ -93,7 +103,12 @@ fn direct_shear(ds: rodbox_scenarios::direct_shear::DirectShearSpec, a: Diagnose
 }
 
 fn wall(ws: rodbox_scenarios::wall::WallTestSpec, a: DiagnoseArgs) -> Result<()> {
-    let cfg = rodbox_diagnose::WallDiagnoseConfig { scenario: ws, ..Default::default() };
+    let cfg = rodbox_diagnose::WallDiagnoseConfig {
+        scenario: ws,
+        branches: a.branch.clone(),
+        window_mm: a.window_mm,
+        ..Default::default()
+    };
     let (ctl, pb) = progress_control(a.quiet, "diagnose wall");
     // a force column needs K = 2F/(γ·H²·t): γ and H of the scenario's settled backfill
     let mut norm = None;
