@@ -159,15 +159,13 @@ fn k_times_1_3_is_flagged_with_sign_and_size() {
     // displacements, where K is already falling: its z sits at the flag threshold (−1.97 measured),
     // so it is held to the sign and 2-sd shift above and to z < −1.5 here
     assert!(row(&fx.scaled.name, "k0").z < -1.5, "{:?}", row(&fx.scaled.name, "k0"));
-    for region in ["residual"] {
-        assert!(
-            d.mismatch
-                .iter()
-                .any(|m| m.curve == fx.scaled.name && m.region == region && m.difference < 0.0 && m.z < -2.0),
-            "{region} missing from the mismatch list: {:?}",
-            d.mismatch
-        );
-    }
+    assert!(
+        d.mismatch
+            .iter()
+            .any(|m| m.curve == fx.scaled.name && m.region == "residual" && m.difference < 0.0 && m.z < -2.0),
+        "residual missing from the mismatch list: {:?}",
+        d.mismatch
+    );
     // a scale on K leaves the mobilisation displacement where it was
     let m = row(&fx.scaled.name, "mobilisation_displacement");
     assert!(m.z.abs() <= 3.0, "{m:?}");
