@@ -55,6 +55,9 @@ fn a_huge_product_of_counts_is_refused_with_the_estimate() {
     let s = write(&d, "rec.json", r#"{"scenario": "direct_shear", "record_interval_m": 1e-9}"#);
     let err = refused(rodbox().arg("run").arg(&s).arg("--out").arg(d.join("o")), TWO_S);
     assert!(err.contains("shear_displacement_m / record_interval_m") && err.contains("records per stress"), "{err}");
+    let s = write(&d, "slow.json", r#"{"scenario": "retaining_wall", "passive_speed_m_per_s": 1e-12}"#);
+    let err = refused(rodbox().arg("run").arg(&s).arg("--out").arg(d.join("o")), TWO_S);
+    assert!(err.contains("`passive_speed_m_per_s`") && err.contains("s of simulated time"), "{err}");
     let err = refused(rodbox().args(["bench", "bed", "--nx", "1000000", "--ny", "1000000"]), TWO_S);
     assert!(err.contains("--nx") && err.contains("rods would need"), "{err}");
 }

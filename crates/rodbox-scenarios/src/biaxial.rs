@@ -200,6 +200,31 @@ impl BiaxialSpec {
         check_range("consolidation_tolerance", self.consolidation_tolerance, 1e-4, 0.5, "")?;
         check_range("consolidation_unbalanced_ratio", self.consolidation_unbalanced_ratio, 1e-8, 1.0, "")?;
         check_positive("consolidation_max_time_s", self.consolidation_max_time_s, "s")?;
+        crate::limits::check_duration(
+            "consolidation_max_time_s",
+            "consolidation_max_time_s",
+            self.consolidation_max_time_s,
+        )?;
+        let h = self.layers as Real * self.diameter;
+        let (field, what, t) = match self.axial_speed_m_per_s {
+            Some(v) => (
+                "axial_speed_m_per_s",
+                format!(
+                    "max_axial_strain × H / axial_speed_m_per_s (H ≈ layers × diameter) = {} × {h:.4} m / {v} m/s",
+                    self.max_axial_strain
+                ),
+                self.max_axial_strain * h / v,
+            ),
+            None => (
+                "axial_strain_rate",
+                format!(
+                    "max_axial_strain / axial_strain_rate = {} / {} 1/s",
+                    self.max_axial_strain, self.axial_strain_rate
+                ),
+                self.max_axial_strain / self.axial_strain_rate,
+            ),
+        };
+        crate::limits::check_duration(field, &what, t)?;
         count_in("samples", self.samples, 10, 100_000)?;
         self.packing.validate(self.diameter)?;
         match &self.packing {

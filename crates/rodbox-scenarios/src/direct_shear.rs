@@ -489,6 +489,14 @@ impl DirectShearSpec {
         check_range("shear_speed_m_per_s", self.shear_speed_m_per_s, 1e-9, 10.0, "m/s")?;
         check_range("shear_displacement_m", self.shear_displacement_m, 1e-9, 1.0, "m")?;
         check_range("record_interval_m", self.record_interval_m, 1e-9, self.shear_displacement_m, "m")?;
+        crate::limits::check_duration(
+            "shear_speed_m_per_s",
+            &format!(
+                "shear_displacement_m / shear_speed_m_per_s = {} m / {} m/s",
+                self.shear_displacement_m, self.shear_speed_m_per_s
+            ),
+            self.shear_displacement_m / self.shear_speed_m_per_s,
+        )?;
         let records = (self.shear_displacement_m / self.record_interval_m).ceil();
         if records > MAX_RECORDS {
             return Err(invalid(

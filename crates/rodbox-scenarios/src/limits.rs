@@ -48,6 +48,26 @@ pub fn check_rods(factors: &[(&str, usize)]) -> Result<(), InputError> {
     })
 }
 
+/// The most simulated time one phase of a run may ask for (s). At the paper's wall speed of
+/// 0.1 mm/s its passive branch is ~120 s; 10⁴ s at a time step of ~10⁻⁵ s is ~10⁹ steps, days of
+/// computing for a small box: beyond it the request is almost surely a typo (a speed in the
+/// wrong unit), and the run would look like a hang.
+pub const MAX_SIMULATED_S: f64 = 1e4;
+
+/// Refuses a phase whose simulated time `seconds` (described by `what`, e.g. `active_max_ratio ×
+/// H / active_speed_m_per_s = …`) exceeds [`MAX_SIMULATED_S`] or is not finite.
+pub fn check_duration(field: &str, what: &str, seconds: f64) -> Result<(), InputError> {
+    if seconds.is_finite() && seconds <= MAX_SIMULATED_S {
+        return Ok(());
+    }
+    Err(InputError::Invalid {
+        field: field.to_string(),
+        message: format!(
+            "{what} = {seconds:.3e} s of simulated time; allowed at most {MAX_SIMULATED_S:.0} s (a speed in the wrong unit?)"
+        ),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,6 +81,14 @@ mod tests {
         assert!(s.contains("4.7 TiB"), "{s}");
         assert!(check_rods(&[("columns", 1000), ("layers", 1000)]).is_ok());
         assert!(check_rods(&[("columns", 1001), ("layers", 1000)]).is_err());
+    }
+
+    #[test]
+    fn a_phase_of_years_is_refused() {
+        let e = check_duration("active_speed_m_per_s", "0.01 × 0.12 m / 1e-12 m/s", 1.2e9).unwrap_err();
+        assert!(e.to_string().contains("1.200e9 s of simulated time"), "{e}");
+        assert!(check_duration("x", "", f64::INFINITY).is_err());
+        assert!(check_duration("x", "", 120.0).is_ok());
     }
 
     #[test]

@@ -270,6 +270,20 @@ impl WallTestSpec {
         check_range("samples", self.samples as Real, 10.0, 100_000.0, "")?;
         check_range("settle_unbalanced_ratio", self.settle_unbalanced_ratio, 1e-8, 1.0, "")?;
         check_positive("settle_max_time_s", self.settle_max_time_s, "s")?;
+        crate::limits::check_duration("settle_max_time_s", "settle_max_time_s", self.settle_max_time_s)?;
+        let h = self.layers as Real * self.diameter;
+        for (name, ratio, speed) in [
+            ("active", self.active_max_ratio, self.active_speed_m_per_s),
+            ("passive", self.passive_max_ratio, self.passive_speed_m_per_s),
+        ] {
+            crate::limits::check_duration(
+                &format!("{name}_speed_m_per_s"),
+                &format!(
+                    "{name}_max_ratio × H / {name}_speed_m_per_s (H ≈ layers × diameter) = {ratio} × {h:.4} m / {speed} m/s"
+                ),
+                ratio * h / speed,
+            )?;
+        }
         check_range("theory.phi_deg", self.theory.phi_deg, 1.0, 89.0, "deg")?;
         if self.model.gravity.y >= 0.0 {
             return Err(InputError::Invalid {
