@@ -501,7 +501,7 @@ impl DirectShearSpec {
         if records > MAX_RECORDS {
             return Err(invalid(
                 "shear_displacement_m / record_interval_m",
-                &format!(
+                format!(
                     "{} m / {} m = {records:.0} records per stress; allowed at most {MAX_RECORDS:.0} (raise record_interval_m)",
                     self.shear_displacement_m, self.record_interval_m
                 ),
