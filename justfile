@@ -12,6 +12,12 @@ test:
 lint:
     cargo fmt --all -- --check
     cargo clippy --workspace --all-targets -- -D warnings
+    python3 .ci/msrv.py
+    RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
+
+# the Python package: install into target/py-venv and run its pytest suite, as CI
+python:
+    bash .ci/python.sh
 
 # criterion benches and the peer bed benchmark
 bench:
