@@ -165,7 +165,7 @@ fn settled_column_floor_force_equals_weight() {
 fn bad_input_is_refused_with_field_value_and_range() {
     let disks = [Disk::at_rest(Vec2::ZERO, 0.003), Disk::at_rest(Vec2::new(0.005, 0.0), 0.003)];
     let e = Simulation::new(SimSpec::default(), &disks, &[]).unwrap_err().to_string();
-    assert!(e.contains("particles 0 and 1 overlap"), "{e}");
+    assert!(e.contains("rods 1 and 2 (1-based"), "{e}");
     let mut s = SimSpec::default();
     s.material.density = -1.0;
     let e = Simulation::new(s, &disks[..1], &[]).unwrap_err().to_string();
