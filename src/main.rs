@@ -37,15 +37,15 @@ fn dispatch(cmd: Cmd) -> anyhow::Result<()> {
         Cmd::Bench { which } => which.threads(),
         _ => None,
     };
-    cli::common::init_threads(threads)?;
+    let pool = cli::common::thread_pool(threads)?;
     cli::common::cancel_flag();
-    match cmd {
+    pool.install(|| match cmd {
         Cmd::Run(a) => cli::run::run(a),
         Cmd::Study(a) => cli::study::run(a),
         Cmd::Diagnose(a) => cli::diagnose::diagnose(a),
         Cmd::Prove(a) => cli::diagnose::prove(a),
         Cmd::Bench { which } => cli::bench::run(which),
-    }
+    })
 }
 
 fn main() -> ExitCode {

@@ -101,10 +101,12 @@ pub fn thread_count(requested: Option<usize>) -> Result<usize> {
     Ok(n)
 }
 
-/// Builds the global thread pool with [`thread_count`] threads.
-pub fn init_threads(requested: Option<usize>) -> Result<()> {
+/// A thread pool of [`thread_count`] threads. The command runs inside it (`install`), so the
+/// engine's parallel loops start on a pool thread: started from outside, every loop of every time
+/// step would be handed over to the pool and waited for, several times slower for small boxes.
+pub fn thread_pool(requested: Option<usize>) -> Result<rayon::ThreadPool> {
     let n = thread_count(requested)?;
-    rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("building the thread pool")
+    rayon::ThreadPoolBuilder::new().num_threads(n).build().context("building the thread pool")
 }
 
 /// Creates `dir` and proves that a file can be written there, before any simulation, so that
