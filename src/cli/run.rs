@@ -52,7 +52,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         report_vtk(v, &out);
     }
     let written = write_or_rescue(&out, |dir| rodbox::output::write_scenario(dir, &res))?;
-    println!("{}{}", partial_mark(res_partial(&res)), headline(&res));
+    println!("{}{}", partial_mark(res.partial()), headline(&res));
     if a.certify && !ctl.cancelled() {
         certify(&spec, &res, a.members, a.quiet, &written)?;
     }
@@ -93,14 +93,6 @@ fn report_vtk(v: &VtkState, out: &Path) {
     match &g.1 {
         Some(e) => eprintln!("warning: VTK snapshots stopped: {e}"),
         None => println!("wrote {} VTK snapshots into {}", g.0.count(), out.join("vtk").display()),
-    }
-}
-
-fn res_partial(res: &ScenarioResult) -> bool {
-    match res {
-        ScenarioResult::RetainingWall(r) => r.partial,
-        ScenarioResult::Biaxial(r) => r.partial,
-        ScenarioResult::DirectShear(r) => r.partial,
     }
 }
 

@@ -1,7 +1,7 @@
 //! Shared pieces of the scenario drivers: progress and cancel, curves with units, quasi-static
 //! bookkeeping, errors.
 
-use rodbox_core::{InputError, Real};
+use rodbox_core::{check_positive, Disk, InputError, Real};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -153,4 +153,22 @@ pub(crate) fn certify_verdicts(changes: &[Option<Real>], scatter: &[Option<Real>
         _ => true,
     });
     (passed, within_scatter)
+}
+
+/// Refuses an empty, oversized or non-finite list of given disks (radius > 0, finite position),
+/// naming `field[k]`.
+pub(crate) fn check_disks(field: &str, d: &[Disk]) -> Result<(), ScenarioError> {
+    if d.is_empty() {
+        return Err(InputError::Invalid { field: field.into(), message: "no disks".into() }.into());
+    }
+    crate::limits::check_rods(&[(field, d.len())])?;
+    for (k, disk) in d.iter().enumerate() {
+        check_positive(&format!("{field}[{k}].radius"), disk.radius, "m")?;
+        if !disk.pos.is_finite() {
+            return Err(
+                InputError::Invalid { field: format!("{field}[{k}].pos"), message: "must be finite".into() }.into()
+            );
+        }
+    }
+    Ok(())
 }

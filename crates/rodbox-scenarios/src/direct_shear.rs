@@ -70,7 +70,7 @@
 //! PFC's local damping α = 0.7 throughout (`model.local_damping`, the paper used PFC2D and its
 //! default), no contact dashpots by default; the platen itself is undamped.
 
-use crate::common::{mean, Control, Curve, QuasiStatic, ScenarioError};
+use crate::common::{check_disks, mean, Control, Curve, QuasiStatic, ScenarioError};
 use rodbox_core::{check_positive, check_range, Disk, InputError, Real, Vec2};
 use rodbox_packing::{hexagonal, HexRows};
 use rodbox_sim::{SimSpec, Simulation};
@@ -431,20 +431,6 @@ fn invalid(field: &str, message: impl Into<String>) -> ScenarioError {
 /// The most records one shear curve may hold (each a row of a few numbers; 10⁶ rows are ~40 MB
 /// for the four stresses).
 const MAX_RECORDS: Real = 1e6;
-
-fn check_disks(field: &str, d: &[Disk]) -> Result<(), ScenarioError> {
-    if d.is_empty() {
-        return Err(invalid(field, "no disks"));
-    }
-    crate::limits::check_rods(&[(field, d.len())])?;
-    for (k, disk) in d.iter().enumerate() {
-        check_positive(&format!("{field}[{k}].radius"), disk.radius, "m")?;
-        if !disk.pos.is_finite() {
-            return Err(invalid(&format!("{field}[{k}].pos"), "must be finite"));
-        }
-    }
-    Ok(())
-}
 
 impl DirectShearSpec {
     /// Checks the spec, naming the field on error.

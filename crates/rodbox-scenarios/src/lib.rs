@@ -56,6 +56,17 @@ pub enum ScenarioResult {
     Biaxial(biaxial::BiaxialResult),
 }
 
+impl ScenarioResult {
+    /// True when the run was interrupted and the result holds only what was recorded so far.
+    pub fn partial(&self) -> bool {
+        match self {
+            ScenarioResult::DirectShear(r) => r.partial,
+            ScenarioResult::RetainingWall(r) => r.partial,
+            ScenarioResult::Biaxial(r) => r.partial,
+        }
+    }
+}
+
 impl ScenarioSpec {
     /// Checks the whole spec, naming the field on error.
     pub fn validate(&self) -> Result<(), ScenarioError> {

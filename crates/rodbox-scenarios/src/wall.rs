@@ -11,7 +11,7 @@
 //! Coulomb (Rankine when δ = 0) coefficients are computed for the direct-shear φ (45.9° in the
 //! paper) or any φ the user gives, with δ = atan(μ_wall).
 
-use crate::common::{mean, Control, Curve, QuasiStatic, ScenarioError};
+use crate::common::{check_disks, mean, Control, Curve, QuasiStatic, ScenarioError};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rodbox_contact::DampingSpec;
@@ -326,29 +326,25 @@ impl BackfillPacking {
     }
 }
 
-/// Refuses given disks that are not finite or lie outside the box `0 ≤ x ≤ width`, `y ≥ 0` (the
-/// box is `columns × diameter` wide). A rod may touch a wall by up to a quarter of its radius, as a
-/// settled rod pressed against it does.
-fn check_disks_in_box(disks: &[Disk], width: Real) -> Result<(), InputError> {
-    crate::limits::check_rods(&[("packing.disks (count)", disks.len())])?;
+/// Refuses given disks that [`check_disks`] refuses or that lie outside the box `0 ≤ x ≤ width`,
+/// `y ≥ 0` (the box is `columns × diameter` wide). A rod may touch a wall by up to a quarter of its
+/// radius, as a settled rod pressed against it does.
+fn check_disks_in_box(disks: &[Disk], width: Real) -> Result<(), ScenarioError> {
+    check_disks("packing.disks", disks)?;
     for (k, d) in disks.iter().enumerate() {
-        let field = format!("packing.disks[{k}] (rod {} in file order)", k + 1);
-        check_positive(&format!("{field}.radius"), d.radius, "m")?;
-        if !d.pos.is_finite() {
-            return Err(InputError::Invalid { field, message: format!("position {} is not finite", d.pos) });
-        }
         let slack = 0.25 * d.radius;
         let inside =
             d.pos.x - d.radius >= -slack && d.pos.x + d.radius <= width + slack && d.pos.y - d.radius >= -slack;
         if !inside {
             return Err(InputError::Invalid {
-                field,
+                field: format!("packing.disks[{k}] (rod {} in file order)", k + 1),
                 message: format!(
                     "the rod at x = {:.6} m, y = {:.6} m (radius {:.6} m) lies outside the box 0 ≤ x ≤ {width:.6} m \
                      (columns × diameter), y ≥ 0 m",
                     d.pos.x, d.pos.y, d.radius
                 ),
-            });
+            }
+            .into());
         }
     }
     Ok(())
