@@ -34,9 +34,11 @@
 //! Non-finite points (and non-positive x on a log axis) are skipped and leave
 //! a gap in the line; empty charts render an empty frame with a default range.
 
+mod grid;
 mod render;
 mod ticks;
 
+pub use grid::grid;
 pub use ticks::{format_tick, log_ticks, nice_step, nice_ticks};
 
 /// Colour palette (Okabe & Ito, colour-blind friendly), cycled over series and
@@ -193,12 +195,15 @@ pub struct Series {
     /// vertical error bars with caps. Matched to `points` by index; extra
     /// entries are ignored and non-finite bounds skipped.
     pub y_err: Option<Vec<(f64, f64)>>,
+    /// Palette index ([`PALETTE`], cycled) when the colour must mean the same thing in every panel
+    /// of a figure; `None`: the series' position in the chart.
+    pub colour: Option<usize>,
 }
 
 impl Series {
     /// A series with an explicit style.
     pub fn new(name: impl Into<String>, points: impl IntoIterator<Item = (f64, f64)>, style: Style) -> Self {
-        Self { name: name.into(), points: points.into_iter().collect(), style, y_err: None }
+        Self { name: name.into(), points: points.into_iter().collect(), style, y_err: None, colour: None }
     }
 
     /// Solid line.
@@ -239,6 +244,12 @@ impl Series {
         self.style = style;
         self
     }
+
+    /// Fix the colour to palette entry `index` (cycled), e.g. "random packing" in every panel.
+    pub fn with_colour(mut self, index: usize) -> Self {
+        self.colour = Some(index);
+        self
+    }
 }
 
 /// A horizontal reference line across the whole plot (e.g. Coulomb `K_a`),
@@ -251,17 +262,25 @@ pub struct HLine {
     pub y: f64,
     /// Dashed instead of solid.
     pub dashed: bool,
+    /// Palette index ([`PALETTE`], cycled); `None`: after the chart's series.
+    pub colour: Option<usize>,
 }
 
 impl HLine {
     /// Solid reference line.
     pub fn new(name: impl Into<String>, y: f64) -> Self {
-        Self { name: name.into(), y, dashed: false }
+        Self { name: name.into(), y, dashed: false, colour: None }
     }
 
     /// Dashed reference line.
     pub fn dashed(name: impl Into<String>, y: f64) -> Self {
         Self { dashed: true, ..Self::new(name, y) }
+    }
+
+    /// Fix the colour to palette entry `index` (cycled).
+    pub fn with_colour(mut self, index: usize) -> Self {
+        self.colour = Some(index);
+        self
     }
 }
 

@@ -284,7 +284,7 @@ pub(crate) fn render(c: &Chart) -> String {
 
     let _ = writeln!(o, r#"<g clip-path="url(#{id})" fill="none">"#);
     for (k, l) in c.hlines.iter().enumerate() {
-        let col = colour(c.series.len() + k);
+        let col = colour(l.colour.unwrap_or(c.series.len() + k));
         if l.y.is_finite() {
             let y = fr.sy(l.y);
             let dash = if l.dashed { format!(r#" stroke-dasharray="{DASH}""#) } else { String::new() };
@@ -307,8 +307,8 @@ pub(crate) fn render(c: &Chart) -> String {
 
     let mut marker_layers: Vec<String> = Vec::new();
     for (k, s) in c.series.iter().enumerate() {
-        let col = colour(k);
-        let shape = k % MARKER_SHAPES;
+        let col = colour(s.colour.unwrap_or(k));
+        let shape = s.colour.unwrap_or(k) % MARKER_SHAPES;
         let screen: Vec<Option<(f64, f64)>> = s.points.iter().map(|&p| fr.map(p)).collect();
 
         // Error bars.
