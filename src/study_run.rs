@@ -9,7 +9,6 @@ use crate::output::write_atomic;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use rodbox_plot::{Chart, HLine, Series};
 use rodbox_scenarios::wall::{self, WallTestResult};
 use rodbox_scenarios::Control;
 use rodbox_study::{Parameter, Row, RunSpec, StudyOutput, StudySpec};
@@ -290,7 +289,7 @@ fn markdown(o: &StudyOutput) -> String {
             if r.flagged { " **flagged**" } else { "" }
         ));
     }
-    md.push_str("\nFlagged rows broke the quasi-static limit (inertial number > 1e-3) in at least one run; they are kept, not hidden, and should be rerun slower. I ≤ 1e-3 is necessary, not sufficient: with PFC local damping 0.7 while the wall moved, halving the passive speed lowered K_p by a third; the branches now run with contact dashpots and no local damping, and halving the speed changes the three-seed mean K_p by +8 % (95 % CI −17 to +32 %), inside the seed-to-seed scatter of ~20 % (docs/validation.md). Single runs of a random packing scatter by 6-10 % from chaos alone: read the intervals, not single runs.\n\n");
+    md.push_str("\nFlagged rows broke the quasi-static limit (inertial number > 1e-3) in at least one run; they are kept, not hidden, and should be rerun slower. I ≤ 1e-3 is necessary, not sufficient: `rodbox run FILE --certify --members N` measures a run's rate effect (half speed) against its own chaotic scatter. Single runs of a random packing scatter from chaos alone: read the intervals, not single runs.\n\n");
     md.push_str("## Paper conclusions\n\n| finding | reproduced here | evidence |\n|---|---|---|\n");
     for c in &o.conclusions {
         md.push_str(&format!("| {} | {} | {} |\n", c.claim, c.reproduced, c.evidence));
@@ -321,79 +320,9 @@ fn write_plots(
     rows: &[Row],
     dir: &Path,
 ) -> Result<()> {
-    let log = study.parameter == Parameter::StiffnessFactor;
-    let xlab = study.parameter.label();
-    for (file, title, get, getci, coul) in [
-        (
-            "ka.svg",
-            "Active coefficient K_a",
-            (|r: &Row| r.ka) as fn(&Row) -> Option<f64>,
-            (|r: &Row| r.ka_ci95) as fn(&Row) -> Option<(f64, f64)>,
-            (|r: &Row| r.coulomb_ka) as fn(&Row) -> Option<f64>,
-        ),
-        (
-            "kp.svg",
-            "Passive coefficient K_p (peak)",
-            |r: &Row| r.kp_peak,
-            |r: &Row| r.kp_peak_ci95,
-            |r: &Row| r.coulomb_kp,
-        ),
-    ] {
-        // a lattice's passive K can be orders of magnitude above the random packing's: plotted on
-        // one linear axis it would flatten the random curve, so it is then left to the table
-        let max_of = |packing: &str| {
-            rows.iter().filter(|r| r.kind == "mean" && r.packing == packing).filter_map(get).fold(0.0_f64, f64::max)
-        };
-        let (max_ordered, max_random) = (max_of("ordered"), max_of("random"));
-        let omit_ordered = max_random > 0.0 && max_ordered > 10.0 * max_random;
-        let title = if omit_ordered {
-            format!("{title} (ordered: up to {max_ordered:.0}, off scale)")
-        } else {
-            title.to_string()
-        };
-        let mut c = Chart::new(title, xlab, "K (-)").log_x(log);
-        for packing in ["ordered", "random"] {
-            let m: Vec<&Row> = rows.iter().filter(|r| r.kind == "mean" && r.packing == packing).collect();
-            if m.is_empty() || (packing == "ordered" && omit_ordered) {
-                continue;
-            }
-            let pts: Vec<(f64, f64)> = m.iter().map(|r| (r.value, get(r).unwrap_or(f64::NAN))).collect();
-            let errs: Vec<(f64, f64)> = m
-                .iter()
-                .map(|r| getci(r).unwrap_or((get(r).unwrap_or(f64::NAN), get(r).unwrap_or(f64::NAN))))
-                .collect();
-            c = c.series(Series::line_markers(format!("DEM {packing}"), pts).with_errors(errs));
-        }
-        let cpts: Vec<(f64, f64)> = rows
-            .iter()
-            .filter(|r| r.kind == "mean" && r.packing == "random")
-            .filter_map(|r| Some((r.value, coul(r)?)))
-            .collect();
-        if cpts.len() > 1 {
-            c = c.series(Series::dashed("Coulomb", cpts));
-        } else if let Some(&(_, v)) = cpts.first() {
-            c = c.hline(HLine::dashed(format!("Coulomb {v:.3}"), v));
-        }
-        write_atomic(&dir.join(file), &c.to_svg())?;
-    }
-    let mut c = Chart::new(
-        "K_h against wall displacement (first seed of each value; + active, - passive)",
-        "dH/H (-)",
-        "K_h (-)",
-    );
-    for (run, res) in runs.iter().zip(results) {
-        let Some(res) = res else { continue };
-        if run.packing == "random" && run.seed != study.seeds[0] {
-            continue;
-        }
-        for b in &res.branches {
-            let x = b.curve.column("displacement_ratio").unwrap_or_default();
-            let y = b.curve.column("k_h").unwrap_or_default();
-            let name =
-                if b.direction == "active" { format!("{} {} {}", run.value, run.packing, "") } else { String::new() };
-            c = c.series(Series::line(name.trim().to_string(), x.into_iter().zip(y)));
-        }
-    }
-    write_atomic(&dir.join("curves.svg"), &c.to_svg())?;
+    let [ka, kp] = rodbox_study::plots::trend_charts(study, rows);
+    write_atomic(&dir.join("ka.svg"), &ka.to_svg())?;
+    write_atomic(&dir.join("kp.svg"), &kp.to_svg())?;
+    write_atomic(&dir.join("curves.svg"), &rodbox_study::plots::curves_svg(study, runs, results))?;
     Ok(())
 }

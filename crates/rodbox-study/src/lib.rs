@@ -12,6 +12,8 @@
 //! scheduler (`rodbox study plan` / `run-one`).
 #![warn(missing_docs)]
 
+pub mod plots;
+
 use rodbox_core::Real;
 use rodbox_scenarios::wall::{BackfillPacking, WallMode, WallTestResult, WallTestSpec};
 use serde::{Deserialize, Serialize};
