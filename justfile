@@ -4,6 +4,10 @@
 study name *args:
     cargo run --release -- study {{name}} {{args}}
 
+# the paper, figure by figure: just paper [--quick] [--out DIR] [--slurm …]
+paper *args:
+    cargo run --release -- paper {{args}}
+
 # the README's test command
 test:
     cargo test --workspace

@@ -8,6 +8,8 @@
 pub mod bench;
 pub mod input;
 pub mod output;
+pub mod paper;
+pub mod png;
 pub mod shear_report;
 pub mod slurm;
 pub mod study_run;

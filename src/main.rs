@@ -19,6 +19,9 @@ enum Cmd {
     /// Parameter studies: `study friction|stiffness|diameter|packing|all|FILE`, and
     /// `study plan|run-one|aggregate|submit|status`.
     Study(cli::study::StudyArgs),
+    /// The paper, figure by figure: its direct shear, Figs. 5 to 8, the five conclusions with
+    /// verdicts, and the sensitivity to its protocol (paper.md, paper.json, figures).
+    Paper(cli::paper::PaperArgs),
     /// Diagnoses recordings against the model: locates the mismatch, names the missing physics,
     /// refits, validates on a held-out recording (direct shear; retaining wall: docs/diagnosis-wall.md).
     Diagnose(cli::diagnose::DiagnoseArgs),
@@ -34,6 +37,7 @@ enum Cmd {
 fn dispatch(cmd: Cmd) -> anyhow::Result<()> {
     let threads = match &cmd {
         Cmd::Study(a) => cli::study::threads(a),
+        Cmd::Paper(a) => a.threads,
         Cmd::Bench { which } => which.threads(),
         _ => None,
     };
@@ -42,6 +46,7 @@ fn dispatch(cmd: Cmd) -> anyhow::Result<()> {
     pool.install(|| match cmd {
         Cmd::Run(a) => cli::run::run(a),
         Cmd::Study(a) => cli::study::run(a),
+        Cmd::Paper(a) => cli::paper::run(a),
         Cmd::Diagnose(a) => cli::diagnose::diagnose(a),
         Cmd::Prove(a) => cli::diagnose::prove(a),
         Cmd::Bench { which } => cli::bench::run(which),

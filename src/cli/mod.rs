@@ -3,5 +3,6 @@
 pub mod bench;
 pub mod common;
 pub mod diagnose;
+pub mod paper;
 pub mod run;
 pub mod study;
