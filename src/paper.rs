@@ -12,14 +12,17 @@ use crate::output::{write_atomic, write_scenario};
 use crate::study_run::{self, read_result};
 use anyhow::{Context, Result};
 use rodbox_paper::plan::{PaperInputs, PaperPlan, ShearCase};
+use rodbox_paper::wedge::{Rods, WedgeInput};
 use rodbox_paper::{Paper, PaperData, ShearData, StudyData};
 use rodbox_scenarios::biaxial::{BiaxialResult, BiaxialSpec};
 use rodbox_scenarios::direct_shear::DirectShearResult;
+use rodbox_scenarios::wall::{Branch, WallTestResult};
 use rodbox_scenarios::{Control, ScenarioResult, ScenarioSpec};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::{Arc, Mutex};
 
 /// The paper's built-in inputs: the study files and the direct shear and biaxial scenarios.
 pub fn inputs() -> Result<PaperInputs> {
@@ -193,6 +196,76 @@ fn run_shear(plan: &PaperPlan, opts: &Options, ctl: &Control) -> Result<Vec<Shea
     Ok(out)
 }
 
+/// States kept by the wedge run's observer: at rest, and every sample of each branch.
+#[derive(Default)]
+struct Kept {
+    at_rest: Option<Rods>,
+    active: Vec<Rods>,
+    passive: Vec<Rods>,
+}
+
+fn rods_of(w: &rodbox_sim::Simulation) -> Rods {
+    Rods { x: w.p.x.clone(), y: w.p.y.clone(), r: w.p.radius.clone() }
+}
+
+/// The branch's state at its (smoothed) extreme, from the kept samples.
+fn wedge_input(b: &Branch, kept: &[Rods], at_rest: &Rods, r: &WallTestResult) -> Option<WedgeInput> {
+    let ratios = b.curve.column("displacement_ratio")?;
+    let k = b.curve.column("k_h")?;
+    let i = ratios.iter().position(|&x| x == b.ratio_at_extreme)?;
+    Some(WedgeInput {
+        direction: b.direction.clone(),
+        at_rest: at_rest.clone(),
+        peak: kept.get(i)?.clone(),
+        ratio_at_peak: ratios[i],
+        k_at_peak: k[i],
+        height_m: r.height_m,
+        width_m: r.width_m,
+    })
+}
+
+/// Runs the wedge's wall test with an observer that keeps the rods, or reads `wedge/` back.
+fn wedges(plan: &PaperPlan, out: &Path, ctl: &Control) -> Result<Vec<WedgeInput>> {
+    let Some(spec) = &plan.wedge else { return Ok(Vec::new()) };
+    let dir = out.join("wedge");
+    let want = serde_json::to_string_pretty(spec)?;
+    if std::fs::read_to_string(dir.join("spec.json")).ok().as_deref() == Some(want.as_str()) {
+        if let Ok(t) = std::fs::read_to_string(dir.join("wedges.json")) {
+            return Ok(serde_json::from_str(&t)?);
+        }
+    }
+    if ctl.cancelled() {
+        return Ok(Vec::new());
+    }
+    let kept = Arc::new(Mutex::new(Kept::default()));
+    let k2 = kept.clone();
+    let observer: rodbox_scenarios::common::ObserveFn = Arc::new(move |w, phase, _, _| {
+        let mut k = k2.lock().expect("wedge observer");
+        match phase {
+            "at_rest" => k.at_rest = Some(rods_of(w)),
+            "active" => k.active.push(rods_of(w)),
+            "passive" => k.passive.push(rods_of(w)),
+            _ => {}
+        }
+    });
+    let c = Control { observer: Some(observer), ..ctl.clone() };
+    let r = rodbox_scenarios::wall::run(spec, &c).context("the failure-wedge wall test")?;
+    if r.partial {
+        return Ok(Vec::new());
+    }
+    let k = kept.lock().expect("wedge observer");
+    let Some(rest) = &k.at_rest else { anyhow::bail!("the wall test showed no state at rest") };
+    let inputs: Vec<WedgeInput> = r
+        .branches
+        .iter()
+        .filter_map(|b| wedge_input(b, if b.direction == "active" { &k.active } else { &k.passive }, rest, &r))
+        .collect();
+    std::fs::create_dir_all(&dir)?;
+    write_atomic(&dir.join("wedges.json"), &serde_json::to_string(&inputs)?)?;
+    write_atomic(&dir.join("spec.json"), &want)?;
+    Ok(inputs)
+}
+
 fn run_studies(plan: &PaperPlan, opts: &Options, ctl: &Control) -> Result<Vec<StudyData>> {
     let mut out = Vec::new();
     for s in &plan.studies {
@@ -222,9 +295,10 @@ pub fn run_paper(
     let shear = run_shear(plan, opts, ctl)?;
     let biaxial = biaxial(&plan.biaxial, &opts.out, ctl)?;
     let studies = run_studies(plan, opts, ctl)?;
-    let data = PaperData { plan: plan.clone(), studies, shear, biaxial };
+    let wedges = wedges(plan, &opts.out, ctl)?;
+    let data = PaperData { plan: plan.clone(), studies, shear, biaxial, wedges };
     let paper = Paper::from_data(&data);
-    let figures = rodbox_paper::figures(&data);
+    let figures = rodbox_paper::figures(&data, &paper);
     for f in &figures {
         write_atomic(&opts.out.join(format!("{}.svg", f.stem)), &f.svg)?;
         crate::png::write_png(&f.svg, &opts.out.join(format!("{}.png", f.stem)))

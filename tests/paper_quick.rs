@@ -8,7 +8,15 @@ use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
 
-const FIGURES: [&str; 5] = ["fig3_direct_shear", "fig5_kh_curves", "fig6_friction", "fig7_stiffness", "fig8_diameter"];
+const FIGURES: [&str; 7] = [
+    "fig3_direct_shear",
+    "fig5_kh_curves",
+    "fig6_friction",
+    "fig7_stiffness",
+    "fig8_diameter",
+    "wedge_active",
+    "wedge_passive",
+];
 
 /// Two-sided 95 % Student t quantile (tables to 30 degrees of freedom, then the normal limit
 /// with its first correction).
@@ -108,7 +116,8 @@ fn check_files(dir: &Path) {
     for stem in FIGURES {
         let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
         assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"), "{stem}.svg is not an SVG document");
-        assert!(svg.matches("<polyline").count() + svg.matches("<path").count() > 0, "{stem}.svg draws no data");
+        let marks: usize = ["<polyline", "<path", "<circle"].iter().map(|m| svg.matches(m).count()).sum();
+        assert!(marks > 0, "{stem}.svg draws no data");
         let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
         assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "{stem}.png is not a drawn PNG");
     }
@@ -217,6 +226,42 @@ fn check_sensitivity(p: &Value) {
     assert_eq!(damp["loading_local_damping"][1].as_f64(), Some(0.7));
 }
 
+/// The failure surfaces: a pictured backfill per branch, and an inclination only where the
+/// crossings make a planar band (four or more, R² ≥ 0.6), equal to the angle of their line fit.
+fn check_wedges(dir: &Path, p: &Value) {
+    let w = p["wedges"].as_array().unwrap();
+    assert_eq!(w.len(), 2, "one wedge per branch");
+    for b in w {
+        let dirn = b["direction"].as_str().unwrap();
+        let svg = std::fs::read_to_string(dir.join(format!("wedge_{dirn}.svg"))).unwrap();
+        assert!(svg.matches("<circle").count() > 50, "wedge_{dirn}.svg draws no rods");
+        let phi: f64 = 45.9;
+        let coulomb = if dirn == "active" { 45.0 + phi / 2.0 } else { 45.0 - phi / 2.0 };
+        assert!((b["coulomb_deg"].as_f64().unwrap() - coulomb).abs() < 1e-9);
+        let c: Vec<(f64, f64)> = b["crossings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|q| (q[0].as_f64().unwrap(), q[1].as_f64().unwrap()))
+            .collect();
+        match b["inclination_deg"].as_f64() {
+            Some(t) => {
+                assert!(c.len() >= 4 && b["r2"].as_f64().unwrap() >= 0.6, "{b}");
+                let (x, y): (Vec<f64>, Vec<f64>) = c.iter().copied().unzip();
+                let (slope, _, _) = ols(&x, &y);
+                assert!((slope.atan().to_degrees() - t).abs() < 1e-6, "inclination does not follow from the crossings");
+            }
+            None => {
+                let planar = c.len() >= 4 && b["r2"].as_f64().is_some_and(|r| r >= 0.6) && {
+                    let (x, y): (Vec<f64>, Vec<f64>) = c.iter().copied().unzip();
+                    ols(&x, &y).0 > 0.0
+                };
+                assert!(!planar, "a planar band was not reported: {b}");
+            }
+        }
+    }
+}
+
 #[test]
 fn paper_quick_writes_every_figure_and_its_verdicts_follow_from_the_numbers() {
     let dir = std::env::temp_dir().join(format!("rodbox-paper-quick-{}", std::process::id()));
@@ -232,5 +277,6 @@ fn paper_quick_writes_every_figure_and_its_verdicts_follow_from_the_numbers() {
     check_shear(&p);
     check_conclusions(&dir, &p);
     check_sensitivity(&p);
+    check_wedges(&dir, &p);
     let _ = std::fs::remove_dir_all(&dir);
 }

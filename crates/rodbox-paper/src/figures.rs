@@ -4,7 +4,7 @@
 //! Coulomb's curve).
 
 use crate::plan::{Real, Role, PAPER_PHI_DEG};
-use crate::summary::{PaperData, ShearData};
+use crate::summary::{Paper, PaperData, ShearData};
 use rodbox_plot::{grid, Chart, Series};
 
 /// A figure: its file stem and its SVG.
@@ -84,8 +84,9 @@ fn trend_figure(data: &PaperData, role: Role, stem: &str, what: &str) -> Option<
     })
 }
 
-/// Every figure the data allow, in the paper's order.
-pub fn figures(data: &PaperData) -> Vec<Figure> {
+/// Every figure the data allow, in the paper's order, then the failure wedges (`paper` holds the
+/// detected surfaces).
+pub fn figures(data: &PaperData, paper: &Paper) -> Vec<Figure> {
     let mut out = vec![fig3(data)];
     if let Some(s) = data.study(Role::Packing) {
         out.push(Figure {
@@ -100,6 +101,16 @@ pub fn figures(data: &PaperData) -> Vec<Figure> {
         (Role::Diameter, "fig8_diameter", "the rod diameter"),
     ] {
         out.extend(trend_figure(data, role, stem, what));
+    }
+    for (input, wedge) in data.wedges.iter().zip(&paper.wedges) {
+        out.push(Figure {
+            stem: format!("wedge_{}", input.direction),
+            caption: format!(
+                "The backfill at the {} peak: rods coloured by their motion in the wall's direction over the wall's, contacts above the mean force as lines (width ∝ force), the detected failure surface (red, with its slice crossings) and Coulomb's (dashed)",
+                input.direction
+            ),
+            svg: crate::wedge::picture_svg(input, wedge),
+        });
     }
     out
 }

@@ -16,6 +16,7 @@ pub mod conclusions;
 pub mod figures;
 pub mod markdown;
 pub mod summary;
+pub mod wedge;
 
 pub use figures::{figures, Figure};
 pub use markdown::{markdown, Provenance};

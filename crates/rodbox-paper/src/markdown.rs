@@ -181,7 +181,35 @@ fn sensitivity_section(p: &Paper, md: &mut String) {
     }
 }
 
-/// paper.md.
+fn wedge_section(p: &Paper, figures: &[Figure], md: &mut String) {
+    if p.wedges.is_empty() {
+        return;
+    }
+    md.push_str("## Beyond the paper: the failure wedge\n\n");
+    md.push_str(
+        "From the rods' displacement field between rest and each branch's peak (the packing study's first random run): in each of ten horizontal slices, where the rods' motion in the wall's direction falls to half the wall's, and the straight line through those crossings (a planar band needs four crossings and R² ≥ 0.6).\n\n",
+    );
+    md.push_str("| branch | \\|dH/H\\| at the peak | detected inclination | R² | surface reaches the top at (× H from the wall) | Coulomb 45° ± φ/2, φ 45.9° | at the element test's φ |\n|---|---|---|---|---|---|---|\n");
+    for w in &p.wedges {
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {} | {} | {} | {:.1}° | {} |",
+            w.direction,
+            w.ratio_at_peak,
+            w.inclination_deg.map_or("no planar band".into(), |t| format!("{t:.1}°")),
+            w.r2.map_or("-".into(), |r| format!("{r:.2}")),
+            w.surface_distance_ratio.map_or("-".into(), |s| format!("{s:.2}")),
+            w.coulomb_deg,
+            w.coulomb_element_deg.map_or("-".into(), |t| format!("{t:.1}°")),
+        );
+    }
+    md.push('\n');
+    for f in figures.iter().filter(|f| f.stem.starts_with("wedge_")) {
+        let _ = writeln!(md, "![{}]({}.svg)\n\n*{}*\n", f.stem, f.stem, f.caption);
+    }
+}
+
+/// Writes paper.md.
 pub fn markdown(p: &Paper, figures: &[Figure], prov: &Provenance) -> String {
     let mut md = String::from("# rodbox reproduces the paper, figure by figure\n\n");
     let _ = writeln!(
@@ -200,6 +228,7 @@ pub fn markdown(p: &Paper, figures: &[Figure], prov: &Provenance) -> String {
     shear_section(p, &mut md);
     studies_section(p, figures, &mut md);
     sensitivity_section(p, &mut md);
+    wedge_section(p, figures, &mut md);
     md.push_str("Every figure is an SVG (browsers, `rsvg-convert`) with a PNG beside it; `paper.json` holds every number above.\n");
     md
 }

@@ -7,6 +7,7 @@
 use rodbox_contact::{CoulombCap, DampingSpec, RollingSpec};
 use rodbox_scenarios::biaxial::BiaxialSpec;
 use rodbox_scenarios::direct_shear::DirectShearSpec;
+use rodbox_scenarios::wall::WallTestSpec;
 use rodbox_study::StudySpec;
 use serde::{Deserialize, Serialize};
 
@@ -92,6 +93,9 @@ pub struct PaperPlan {
     pub shear: Vec<ShearCase>,
     /// The biaxial element test of the random Table 1 assembly.
     pub biaxial: BiaxialSpec,
+    /// The wall test whose rods are kept at the active and passive peaks for the failure wedge:
+    /// the packing study's first random run.
+    pub wedge: Option<WallTestSpec>,
 }
 
 /// The built-in specs the plan is made from (`studies/*.json`).
@@ -225,7 +229,11 @@ impl PaperPlan {
             biaxial.layers = biaxial.layers.min(16);
             biaxial.max_axial_strain = biaxial.max_axial_strain.min(0.08);
         }
-        PaperPlan { quick, studies, shear: shear_cases(&inputs.shear, quick), biaxial }
+        let wedge = rodbox_study::plan(&packing)
+            .ok()
+            .and_then(|runs| runs.into_iter().find(|r| r.packing == "random"))
+            .map(|r| r.wall);
+        PaperPlan { quick, studies, shear: shear_cases(&inputs.shear, quick), biaxial, wedge }
     }
 
     /// The study of a role.

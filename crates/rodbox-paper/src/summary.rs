@@ -46,6 +46,8 @@ pub struct PaperData {
     pub shear: Vec<ShearData>,
     /// The element test.
     pub biaxial: Option<BiaxialResult>,
+    /// The rods at rest and at each branch's peak of the wedge run.
+    pub wedges: Vec<crate::wedge::WedgeInput>,
 }
 
 impl PaperData {
@@ -241,6 +243,8 @@ pub struct Paper {
     pub sensitivity: Vec<SensitivityRow>,
     /// The five conclusions.
     pub conclusions: Vec<PaperConclusion>,
+    /// Beyond the paper: the failure surfaces at the active and passive peaks.
+    pub wedges: Vec<crate::wedge::Wedge>,
 }
 
 fn shear_row(d: &ShearData) -> Option<ShearRow> {
@@ -387,9 +391,12 @@ impl Paper {
             }
         }
         let element = d.biaxial.as_ref().map(element_test);
+        let phi_el = element.as_ref().map(|e| e.phi_peak_deg);
+        let wedges = d.wedges.iter().map(|w| crate::wedge::detect(w, PAPER_PHI_DEG, phi_el)).collect();
         let complete = d.studies.iter().all(|s| s.output.finished == s.output.planned)
             && d.shear.iter().all(|s| s.result.as_ref().is_some_and(|r| !r.partial))
-            && d.biaxial.is_some();
+            && d.biaxial.is_some()
+            && (d.plan.wedge.is_none() || d.wedges.len() == 2);
         Paper {
             quick: d.plan.quick,
             complete,
@@ -399,6 +406,7 @@ impl Paper {
             element_test: element,
             studies: d.studies.iter().map(summary).collect(),
             sensitivity,
+            wedges,
         }
     }
 }
