@@ -103,13 +103,20 @@ fn lammps_table(rows: &[ShearRow], md: &mut String) {
 }
 
 fn study_table(s: &StudySummary, md: &mut String) {
-    let label = s.means.first().map_or("value", |r| r.parameter.label());
-    let _ = writeln!(md, "| {label} | packing | n | K0 | K_a | Coulomb K_a | K_p peak | K_p large displacement | Coulomb K_p | max I |\n|---|---|---|---|---|---|---|---|---|---|");
+    // the packing study has no parameter value: its packing column says it all
+    let label = s.means.first().map(|r| r.parameter.label()).filter(|l| *l != "packing");
+    let first = |v: String| label.map_or(String::new(), |_| format!("| {v} "));
+    let _ = writeln!(
+        md,
+        "{}| packing | runs | K0 | K_a | Coulomb K_a | K_p peak | K_p large displacement | Coulomb K_p | max I |\n{}|---|---|---|---|---|---|---|---|---|",
+        first(label.unwrap_or_default().to_string()),
+        if label.is_some() { "|---" } else { "" }
+    );
     for r in &s.means {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.3} | {} | {} | {} | {} | {} | {:.1e}{} |",
-            r.value,
+            "{}| {} | {} | {:.3} | {} | {} | {} | {} | {} | {:.1e}{} |",
+            first(r.value.to_string()),
             r.packing,
             r.seed,
             r.k0,
@@ -145,6 +152,18 @@ fn studies_section(p: &Paper, figures: &[Figure], md: &mut String) {
         if let Some(fig) = figures.iter().find(|f| f.stem == stem) {
             let _ = writeln!(md, "![{}]({}.svg)\n\n*{}*\n", s.role.figure(), fig.stem, fig.caption);
         }
+        if s.role == Role::Packing {
+            lattice_note(s, md);
+        }
+    }
+}
+
+/// What a reader needs to read the lattice's numbers: a square lattice's columns carry no
+/// horizontal force, so its K0 and K_a are zero and its passive K is elastic.
+fn lattice_note(s: &StudySummary, md: &mut String) {
+    let at_rest_free = s.means.iter().filter(|r| r.packing == "ordered").any(|r| r.k0.abs() < 1e-9);
+    if at_rest_free {
+        md.push_str("The ordered packing is a square lattice (its porosity, 21.5 %, is the paper's \"about 20.7 %\"; a hexagonal one would be 9.3 %): its vertical columns carry no horizontal force, so its K0 and K_a are 0, and its passive K is the lattice's elastic response, proportional to kn (Fig. 7), not a failure state.\n\n");
     }
 }
 
