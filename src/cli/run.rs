@@ -180,19 +180,19 @@ fn certify(spec: &ScenarioSpec, res: &ScenarioResult, members: usize, quiet: boo
         (ScenarioSpec::Biaxial(s), ScenarioResult::Biaxial(r)) => {
             let c = certify_with(quiet, out, |ctl| rodbox_scenarios::biaxial::certify(s, r, ctl))?;
             println!(
-                "certify (half speed): φ_peak {:.2}° (change {:.2} %), φ_residual {:.2}° (change {:.2} %) -> {}",
+                "certify (half speed): φ_peak {:.2}° (change {}), φ_residual {:.2}° (change {}) -> {}",
                 c.half_speed.phi_peak_deg,
-                100.0 * c.phi_peak_change,
+                pct(c.phi_peak_change),
                 c.half_speed.phi_residual_deg,
-                100.0 * c.phi_residual_change,
+                pct(c.phi_residual_change),
                 verdict(c.passed)
             );
             println!(
-                "         (jittered twin, same speed): φ_peak {:.2}° ({:.2} %), φ_residual {:.2}° ({:.2} %) -> {}",
+                "         (jittered twin, same speed): φ_peak {:.2}° ({}), φ_residual {:.2}° ({}) -> {}",
                 c.twin.phi_peak_deg,
-                100.0 * c.phi_peak_scatter,
+                pct(c.phi_peak_scatter),
                 c.twin.phi_residual_deg,
-                100.0 * c.phi_residual_scatter,
+                pct(c.phi_residual_scatter),
                 scatter_verdict(c.within_scatter)
             );
         }

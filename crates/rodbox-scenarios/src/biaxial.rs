@@ -746,14 +746,14 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
 /// whose rods were moved by 1e-6 d, to tell a rate effect from the chaotic scatter of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Certification {
-    /// Relative change of φ_peak at half speed.
-    pub phi_peak_change: Real,
+    /// Relative change of φ_peak at half speed (`None` at a zero φ).
+    pub phi_peak_change: Option<Real>,
     /// Relative change of φ_residual at half speed.
-    pub phi_residual_change: Real,
+    pub phi_residual_change: Option<Real>,
     /// Relative difference of φ_peak between the run and its jittered twin at the same speed.
-    pub phi_peak_scatter: Real,
+    pub phi_peak_scatter: Option<Real>,
     /// The same for φ_residual.
-    pub phi_residual_scatter: Real,
+    pub phi_residual_scatter: Option<Real>,
     /// Tolerance (0.03).
     pub tolerance: Real,
     /// True when both half-speed changes are within the tolerance.
@@ -776,11 +776,11 @@ pub fn certify(spec: &BiaxialSpec, full: &BiaxialResult, ctl: &Control) -> Resul
     tw.initial_jitter_m = 1e-6 * spec.diameter;
     tw.jitter_seed = spec.jitter_seed.wrapping_add(1);
     let t = run(&tw, ctl)?;
-    let rel = |a: Real, b: Real| if a != 0.0 { (b - a).abs() / a.abs() } else { (b - a).abs() };
+    let rel = crate::common::relative_change;
     let changes = [rel(full.phi_peak_deg, h.phi_peak_deg), rel(full.phi_residual_deg, h.phi_residual_deg)];
     let scatter = [rel(full.phi_peak_deg, t.phi_peak_deg), rel(full.phi_residual_deg, t.phi_residual_deg)];
     let tol = crate::common::CERTIFY_TOLERANCE;
-    let (passed, within_scatter) = crate::common::certify_verdicts(&changes.map(Some), &scatter.map(Some));
+    let (passed, within_scatter) = crate::common::certify_verdicts(&changes, &scatter);
     Ok(Certification {
         phi_peak_change: changes[0],
         phi_residual_change: changes[1],

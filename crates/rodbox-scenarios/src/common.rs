@@ -137,6 +137,13 @@ pub fn mean(v: &[Real]) -> Real {
     }
 }
 
+/// |b − a| / |a|, the relative change of a certified quantity from `a` (the run) to `b` (its
+/// half-speed or jittered rerun); `None` when `a` is zero or either is not finite, so no
+/// certification divides by zero or passes on an undefined change (every scenario uses this one).
+pub(crate) fn relative_change(a: Real, b: Real) -> Option<Real> {
+    (a != 0.0 && a.is_finite() && b.is_finite()).then(|| (b - a).abs() / a.abs())
+}
+
 /// Tolerance of the half-speed certification (3 %).
 pub(crate) const CERTIFY_TOLERANCE: Real = 0.03;
 
@@ -171,4 +178,21 @@ pub(crate) fn check_disks(field: &str, d: &[Disk]) -> Result<(), ScenarioError> 
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_change_is_undefined_at_a_zero_or_non_finite_base() {
+        assert_eq!(relative_change(2.0, 2.06), Some((2.06_f64 - 2.0).abs() / 2.0));
+        assert_eq!(relative_change(-4.0, -3.0), Some(0.25));
+        assert_eq!(relative_change(0.0, 0.1), None);
+        assert_eq!(relative_change(Real::NAN, 1.0), None);
+        assert_eq!(relative_change(1.0, Real::INFINITY), None);
+        // an undefined change does not fail the certification, a defined one beyond 3 % does
+        assert_eq!(certify_verdicts(&[relative_change(0.0, 1.0)], &[None]), (true, true));
+        assert_eq!(certify_verdicts(&[relative_change(1.0, 1.04)], &[relative_change(1.0, 1.03)]), (false, true));
+    }
 }

@@ -862,15 +862,16 @@ pub fn certify(
     let mut half = spec.clone();
     half.shear_speed_m_per_s *= 0.5;
     let h = run(&half, ctl)?;
+    let rel = crate::common::relative_change;
     let phi_change = match (&full.mohr_coulomb, &h.mohr_coulomb) {
-        (Some(a), Some(b)) => Some((b.phi_deg - a.phi_deg).abs() / a.phi_deg.abs()),
+        (Some(a), Some(b)) => rel(a.phi_deg, b.phi_deg),
         _ => None,
     };
     let max_peak_change = full
         .tests
         .iter()
         .zip(&h.tests)
-        .map(|(a, b)| (b.peak_stress_kpa - a.peak_stress_kpa).abs() / a.peak_stress_kpa.abs())
+        .filter_map(|(a, b)| rel(a.peak_stress_kpa, b.peak_stress_kpa))
         .fold(0.0, Real::max);
     let tolerance = crate::common::CERTIFY_TOLERANCE;
     let passed = phi_change.is_none_or(|c| c <= tolerance) && max_peak_change <= tolerance;

@@ -989,10 +989,7 @@ pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Res
     tw.initial_jitter_m = 1e-6 * spec.diameter;
     tw.jitter_seed = spec.jitter_seed.wrapping_add(1);
     let t = run(&tw, ctl)?;
-    let rel = |a: Option<Real>, b: Option<Real>| match (a, b) {
-        (Some(a), Some(b)) if a != 0.0 => Some((b - a).abs() / a.abs()),
-        _ => None,
-    };
+    let rel = |a: Option<Real>, b: Option<Real>| crate::common::relative_change(a?, b?);
     let changes = [rel(full.ka, h.ka), rel(full.kp_peak, h.kp_peak), rel(full.kp_residual, h.kp_residual)];
     let scatter = [rel(full.ka, t.ka), rel(full.kp_peak, t.kp_peak), rel(full.kp_residual, t.kp_residual)];
     let tol = crate::common::CERTIFY_TOLERANCE;
