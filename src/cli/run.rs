@@ -210,7 +210,7 @@ fn certify(spec: &ScenarioSpec, res: &ScenarioResult, members: usize, quiet: boo
     Ok(())
 }
 
-fn print_wall_certification(c: &wall::Certification) {
+fn print_wall_certification(c: &wall::WallCertification) {
     println!(
         "certify (half speed): change K_a {}, K_p peak {}, K_p residual {} -> {}",
         pct(c.ka_change),

@@ -745,7 +745,7 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
 /// Quasi-static certification: the same test at half the axial speed, and a twin at full speed
 /// whose rods were moved by 1e-6 d, to tell a rate effect from the chaotic scatter of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Certification {
+pub struct BiaxialCertification {
     /// Relative change of φ_peak at half speed (`None` at a zero φ).
     pub phi_peak_change: Option<Real>,
     /// Relative change of φ_residual at half speed.
@@ -767,7 +767,7 @@ pub struct Certification {
 }
 
 /// Reruns `spec` at half speed and as a jittered twin at full speed, and compares with `full`.
-pub fn certify(spec: &BiaxialSpec, full: &BiaxialResult, ctl: &Control) -> Result<Certification, ScenarioError> {
+pub fn certify(spec: &BiaxialSpec, full: &BiaxialResult, ctl: &Control) -> Result<BiaxialCertification, ScenarioError> {
     let mut half = spec.clone();
     half.axial_strain_rate *= 0.5;
     half.axial_speed_m_per_s = spec.axial_speed_m_per_s.map(|v| 0.5 * v);
@@ -781,7 +781,7 @@ pub fn certify(spec: &BiaxialSpec, full: &BiaxialResult, ctl: &Control) -> Resul
     let scatter = [rel(full.phi_peak_deg, t.phi_peak_deg), rel(full.phi_residual_deg, t.phi_residual_deg)];
     let tol = crate::common::CERTIFY_TOLERANCE;
     let (passed, within_scatter) = crate::common::certify_verdicts(&changes, &scatter);
-    Ok(Certification {
+    Ok(BiaxialCertification {
         phi_peak_change: changes[0],
         phi_residual_change: changes[1],
         phi_peak_scatter: scatter[0],

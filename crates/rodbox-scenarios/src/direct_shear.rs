@@ -840,7 +840,7 @@ fn run_one(
 
 /// Quasi-static certification of a direct shear test: the same test at half the shear speed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Certification {
+pub struct ShearCertification {
     /// Relative change of φ (peak envelope) at half speed.
     pub phi_change: Option<Real>,
     /// Largest relative change of a peak stress at half speed.
@@ -858,7 +858,7 @@ pub fn certify(
     spec: &DirectShearSpec,
     full: &DirectShearResult,
     ctl: &Control,
-) -> Result<Certification, ScenarioError> {
+) -> Result<ShearCertification, ScenarioError> {
     let mut half = spec.clone();
     half.shear_speed_m_per_s *= 0.5;
     let h = run(&half, ctl)?;
@@ -875,5 +875,5 @@ pub fn certify(
         .fold(0.0, Real::max);
     let tolerance = crate::common::CERTIFY_TOLERANCE;
     let passed = phi_change.is_none_or(|c| c <= tolerance) && max_peak_change <= tolerance;
-    Ok(Certification { phi_change, max_peak_change, tolerance, passed, half_speed: Box::new(h) })
+    Ok(ShearCertification { phi_change, max_peak_change, tolerance, passed, half_speed: Box::new(h) })
 }

@@ -875,7 +875,7 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
 /// Quasi-static certification: the same test at half the wall speeds, and a twin at full speed
 /// whose rods were moved by 1e-6 d, to tell a rate effect from the chaotic scatter of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Certification {
+pub struct WallCertification {
     /// Relative change of K_a at half speed.
     pub ka_change: Option<Real>,
     /// Relative change of K_p (peak) at half speed.
@@ -910,7 +910,7 @@ pub struct Certification {
     pub ensemble: Option<EnsembleCertification>,
 }
 
-/// Certification of a chaotic run by an ensemble: `members` pairs of runs (full speed, half
+/// WallCertification of a chaotic run by an ensemble: `members` pairs of runs (full speed, half
 /// speed) of the same packing, pair k with its rods moved by 1e-6 d (jitter seed + k; pair 0 is
 /// the run itself and the plain half-speed run). One random-packing run cannot be certified to
 /// 3 %: a 1e-6 d jitter alone moves its K_p by 6-10 % (docs/validation.md). The paired mean
@@ -980,7 +980,7 @@ impl EnsembleChange {
 }
 
 /// Reruns `spec` at half speed and as a jittered twin at full speed, and compares with `full`.
-pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Result<Certification, ScenarioError> {
+pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Result<WallCertification, ScenarioError> {
     let mut half = spec.clone();
     half.active_speed_m_per_s *= 0.5;
     half.passive_speed_m_per_s *= 0.5;
@@ -994,7 +994,7 @@ pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Res
     let scatter = [rel(full.ka, t.ka), rel(full.kp_peak, t.kp_peak), rel(full.kp_residual, t.kp_residual)];
     let tol = crate::common::CERTIFY_TOLERANCE;
     let (passed, within_scatter) = crate::common::certify_verdicts(&changes, &scatter);
-    Ok(Certification {
+    Ok(WallCertification {
         ka_change: changes[0],
         kp_peak_change: changes[1],
         kp_residual_change: changes[2],
@@ -1018,7 +1018,7 @@ pub fn certify_ensemble(
     full: &WallTestResult,
     members: usize,
     ctl: &Control,
-) -> Result<Certification, ScenarioError> {
+) -> Result<WallCertification, ScenarioError> {
     use rayon::prelude::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
     if members > 1000 {
