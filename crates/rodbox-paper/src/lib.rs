@@ -5,7 +5,7 @@
 //! friction, stiffness and diameter studies, an element test, and two protocol variants);
 //! [`summary`] turns their results into the tables of `paper.json`, the five conclusions with
 //! verdicts computed from slope intervals and the reason where a claim is not reproduced;
-//! [`figures`] draws the figures as SVG text; [`markdown`] writes `paper.md`. Running the
+//! [`mod@figures`] draws the figures as SVG text; [`mod@markdown`] writes `paper.md`. Running the
 //! scenarios and studies and writing files is the binary's job (`rodbox paper`), as for studies.
 #![warn(missing_docs)]
 

@@ -910,7 +910,7 @@ pub struct WallCertification {
     pub ensemble: Option<EnsembleCertification>,
 }
 
-/// WallCertification of a chaotic run by an ensemble: `members` pairs of runs (full speed, half
+/// Certification of a chaotic run by an ensemble: `members` pairs of runs (full speed, half
 /// speed) of the same packing, pair k with its rods moved by 1e-6 d (jitter seed + k; pair 0 is
 /// the run itself and the plain half-speed run). One random-packing run cannot be certified to
 /// 3 %: a 1e-6 d jitter alone moves its K_p by 6-10 % (docs/validation.md). The paired mean
