@@ -456,17 +456,6 @@ fn slope(x: &[Real], y: &[Real]) -> Real {
     }
 }
 
-/// Moving average over `k` samples each side.
-fn smooth(v: &[Real], k: usize) -> Vec<Real> {
-    (0..v.len())
-        .map(|i| {
-            let lo = i.saturating_sub(k);
-            let hi = (i + k + 1).min(v.len());
-            mean(&v[lo..hi])
-        })
-        .collect()
-}
-
 const COLUMNS: [&str; 9] = [
     "axial_strain",
     "sigma1_kpa",
@@ -680,8 +669,8 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
     let col = |name: &str| curve.column(name).unwrap_or_default();
     let (eps, phi, ev, ratio) =
         (col("axial_strain"), col("phi_mob_deg"), col("volumetric_strain"), col("stress_ratio"));
-    let sm = smooth(&phi, (spec.samples / 50).max(1));
-    let sr = smooth(&ratio, (spec.samples / 50).max(1));
+    let sm = rodbox_theory::moving_average(&phi, (spec.samples / 50).max(1));
+    let sr = rodbox_theory::moving_average(&ratio, (spec.samples / 50).max(1));
     let mut ie = 0;
     for (i, &v) in sm.iter().enumerate() {
         if v > sm[ie] {

@@ -580,17 +580,6 @@ fn resultant_height(w: &Simulation, wall: usize) -> Real {
     }
 }
 
-/// Moving average over `k` samples each side.
-fn smooth(v: &[Real], k: usize) -> Vec<Real> {
-    (0..v.len())
-        .map(|i| {
-            let lo = i.saturating_sub(k);
-            let hi = (i + k + 1).min(v.len());
-            mean(&v[lo..hi])
-        })
-        .collect()
-}
-
 struct Geometry {
     width: Real,
     height: Real,
@@ -667,7 +656,7 @@ fn run_branch(
     let r = curve.column("displacement_ratio").unwrap_or_default();
     let q = k.len().saturating_sub((k.len() / 4).max(1));
     let k_large = if k.is_empty() { 0.0 } else { mean(&k[q..]) };
-    let s = smooth(&k, (spec.samples / 50).max(1));
+    let s = rodbox_theory::moving_average(&k, (spec.samples / 50).max(1));
     let (mut ie, mut ke) = (0, if active { Real::INFINITY } else { Real::NEG_INFINITY });
     for (i, &v) in s.iter().enumerate() {
         if (active && v < ke) || (!active && v > ke) {

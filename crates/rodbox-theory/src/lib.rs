@@ -55,5 +55,7 @@ pub use earth_pressure::{
 pub use error::{AllowedRange, Result, TheoryError};
 pub use granular::inertial_number;
 pub use mohr_coulomb::{fit_mohr_coulomb, fit_through_origin, MohrCoulombFit, OriginFit};
-pub use stats::{linear_fit, mean, mean_ci95, sample_std, slope_sign_significant, Interval, LinearFit, Sign};
+pub use stats::{
+    linear_fit, mean, mean_ci95, moving_average, sample_std, slope_sign_significant, Interval, LinearFit, Sign,
+};
 pub use student_t::{student_t_cdf, student_t_quantile, t_critical_95};

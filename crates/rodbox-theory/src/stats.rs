@@ -36,6 +36,19 @@ pub fn mean(values: &[f64]) -> Result<f64> {
     Ok(mean_unchecked(values))
 }
 
+/// Centred moving average over `half` samples each side, the window shrunk at the ends (so the
+/// output has the input's length and its first and last points are means of fewer samples).
+/// Used to smooth a recorded curve before taking its extreme; non-finite samples propagate.
+pub fn moving_average(values: &[f64], half: usize) -> Vec<f64> {
+    (0..values.len())
+        .map(|i| {
+            let lo = i.saturating_sub(half);
+            let hi = (i + half + 1).min(values.len());
+            mean_unchecked(&values[lo..hi])
+        })
+        .collect()
+}
+
 /// Sample standard deviation (Bessel-corrected, divisor `n - 1`).
 /// Errors for fewer than 2 values or non-finite values.
 pub fn sample_std(values: &[f64]) -> Result<f64> {
@@ -225,6 +238,19 @@ pub(crate) fn ols(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn moving_average_is_the_mean_of_the_clipped_window() {
+        let v = [1.0, 2.0, 4.0, 8.0, 16.0];
+        let m = moving_average(&v, 1);
+        let want = [1.5, 7.0 / 3.0, 14.0 / 3.0, 28.0 / 3.0, 12.0];
+        for (a, b) in m.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{m:?}");
+        }
+        assert_eq!(moving_average(&v, 0), v.to_vec());
+        assert_eq!(moving_average(&[3.0; 7], 10), vec![3.0; 7]);
+        assert!(moving_average(&[], 2).is_empty());
+    }
 
     #[test]
     fn mean_and_std_known() {
