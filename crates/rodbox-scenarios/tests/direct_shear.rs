@@ -259,25 +259,3 @@ fn paper_full_test() {
         assert!(t.max_dilation_mm > 0.5);
     }
 }
-
-/// Runs `RODBOX_DS_SPEC` (JSON, fields of DirectShearSpec) and prints the summary.
-#[test]
-#[ignore]
-fn explore() {
-    let text = std::env::var("RODBOX_DS_SPEC").unwrap_or_else(|_| "{}".into());
-    let s: DirectShearSpec = serde_json::from_str(&text).unwrap();
-    let r = run(&s, &Control::default()).unwrap();
-    eprintln!("{}", summary(&r));
-    if let Ok(dir) = std::env::var("RODBOX_DS_OUT") {
-        for t in &r.tests {
-            std::fs::write(format!("{dir}/{}.csv", t.curve.name), t.curve.to_csv()).unwrap();
-            for sn in &t.snapshots {
-                let mut csv = String::from("x_m,y_m,radius_m\n");
-                for r in &sn.rods {
-                    csv += &format!("{},{},{}\n", r[0], r[1], r[2]);
-                }
-                std::fs::write(format!("{dir}/{}_u{:.2}mm.csv", t.curve.name, sn.shear_displacement_mm), csv).unwrap();
-            }
-        }
-    }
-}
