@@ -363,6 +363,12 @@ pub trait ContactModel: Copy + Send + Sync + 'static {
     fn normal_stiffness(&self) -> Real;
     /// Shear stiffness used for the time-step estimate (N/m).
     fn shear_stiffness(&self) -> Real;
+    /// The constants of the engine's vectorised linear pair kernel when that kernel computes
+    /// this law bit for bit (the linear spring, any damping, either Coulomb cap, constant
+    /// cohesion, no rolling resistance); `None` sends the run to the generic kernel, which calls
+    /// [`ContactModel::force`]. Every law answers explicitly: a new law that returns `Some`
+    /// promises that the kernel's arithmetic (`rodbox-sim`'s `fast_pairs`) is its own.
+    fn linear_kernel(&self) -> Option<LinearModel>;
 }
 
 /// The linear law with every slot folded into a few constants (see the crate docs). The fields
@@ -465,6 +471,11 @@ impl LinearModel {
 impl ContactModel for LinearModel {
     fn from_spec(spec: &ContactLawSpec) -> Self {
         Self::new(spec)
+    }
+
+    fn linear_kernel(&self) -> Option<LinearModel> {
+        // the kernel has the linear spring only (s = 1) and no rolling slot
+        (!self.is_hertz() && !self.has_rolling()).then_some(*self)
     }
 
     #[inline(always)]

@@ -5,6 +5,7 @@ use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, History, Linear
 use rodbox_core::grid::{CellGrid, PairList};
 use rodbox_core::{Disk, InputError, Particles, Real, Vec2};
 use rodbox_walls::{closest_point, Wall, WallSpec};
+use wide::{f64x4, CmpGt, CmpLt};
 
 /// Fewest particles per parallel chunk of the particle passes (below: one sequential chunk).
 const PMIN: usize = 64;
@@ -26,17 +27,9 @@ fn chunk_len(n: usize, min: usize) -> usize {
 
 /// The law of the vectorised pair kernel: `rodbox_contact::LinearModel` itself (its public
 /// constants), whose `force` the kernel mirrors operation by operation (checked bitwise in the
-/// tests). `fast_law` gives `None` for laws the fast kernel does not cover (rolling resistance),
-/// which take the generic path.
+/// tests). A run takes this kernel when its law's [`ContactModel::linear_kernel`] says so; other
+/// laws (Hertz, rolling resistance, any new law) take the generic path.
 type FastLinear = LinearModel;
-
-fn fast_law(spec: &ContactLawSpec) -> Option<FastLinear> {
-    // the kernel mirrors the linear normal spring only (other normal laws, e.g. Hertz, and
-    // rolling resistance take the generic path)
-    let linear = matches!(spec.normal, rodbox_contact::NormalSpec::Linear { .. });
-    let m = LinearModel::new(spec);
-    (linear && !m.has_rolling()).then_some(m)
-}
 
 /// A run that cannot go on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -123,6 +116,12 @@ pub struct World<M: ContactModel> {
     prj: Vec<Real>,
     /// The fast kernel's law, when the run's law is the built-in linear one.
     fast: Option<FastLinear>,
+    /// Each particle's `[x, y, vx, vy]` packed into one 32-byte row, and its `ω·r`: what the
+    /// fast kernel reads of a particle, so that a pair loads two rows with plain vector loads
+    /// and subtracts them, instead of gathering ten scattered fields. Written by the particle
+    /// pass after the drift (and by [`World::pack_state`] before a force pass outside `run`).
+    st: Vec<[Real; 4]>,
+    wr: Vec<Real>,
     seg_first: Vec<u32>,
     /// Force records `[fx, fy, t_i, t_j]`: record `k < m` is pair k's force on its particle j and
     /// the torques on i and j, record `m + c` wall contact c's force on its particle and torque
@@ -249,6 +248,8 @@ impl<M: ContactModel> World<M> {
             pri: Vec::new(),
             prj: Vec::new(),
             fast: None,
+            st: Vec::new(),
+            wr: Vec::new(),
             seg_first: Vec::new(),
             sf: Vec::new(),
             nstart: vec![0; n + 1],
@@ -275,9 +276,7 @@ impl<M: ContactModel> World<M> {
             grid: CellGrid::new(),
             scratch_pairs: PairList::default(),
         };
-        if std::any::TypeId::of::<M>() == std::any::TypeId::of::<LinearModel>() {
-            world.fast = fast_law(&world.spec.material.contact);
-        }
+        world.fast = world.law.linear_kernel();
         let mut g = 0u32;
         for w in &world.walls {
             world.seg_first.push(g);
@@ -628,8 +627,19 @@ impl<M: ContactModel> World<M> {
         if self.chunks_for != rayon::current_num_threads() {
             self.plan_chunks();
         }
+        self.pack_state();
         self.force_pass(0.0);
         self.particle_pass(Some(0.0), false);
+    }
+
+    /// Packs the particles' state for the fast kernel (see [`World::st`]); the particle pass
+    /// does the same for its chunk after each drift.
+    fn pack_state(&mut self) {
+        let p = &self.p;
+        self.st.clear();
+        self.st.extend((0..p.len()).map(|i| [p.x[i], p.y[i], p.vx[i], p.vy[i]]));
+        self.wr.clear();
+        self.wr.extend(p.omega.iter().zip(&p.radius).map(|(&w, &r)| w * r));
     }
 
     /// Chunk boundaries of the parallel passes for the current rayon pool: particle boundaries
@@ -694,6 +704,10 @@ impl<M: ContactModel> World<M> {
     fn particle_pass(&mut self, end: Option<Real>, drift: bool) -> Real {
         let (dt, hd) = (self.dt, 0.5 * self.dt);
         let p = &mut self.p;
+        if self.st.len() != p.len() {
+            self.st.resize(p.len(), [0.0; 4]);
+            self.wr.resize(p.len(), 0.0);
+        }
         let g = self.spec.gravity;
         let alpha = self.spec.local_damping;
         let drag = self.spec.viscous_drag;
@@ -704,11 +718,11 @@ impl<M: ContactModel> World<M> {
         let ef = self.spec.end_friction;
         let damped = alpha != 0.0 || drag != 0.0;
         let chunk = |c: PartMut<'_>| -> Real {
-            let PartMut { base, fx: fxo, fy: fyo, tq: tqo, vx, vy, om, x, y, th } = c;
+            let PartMut { base, fx: fxo, fy: fyo, tq: tqo, vx, vy, om, x, y, th, st, wr } = c;
             let len = fxo.len();
             let (fyo, tqo, vx, vy, om) =
                 (&mut fyo[..len], &mut tqo[..len], &mut vx[..len], &mut vy[..len], &mut om[..len]);
-            let (x, y, th) = (&mut x[..len], &mut y[..len], &mut th[..len]);
+            let (x, y, th, st, wr) = (&mut x[..len], &mut y[..len], &mut th[..len], &mut st[..len], &mut wr[..len]);
             let r = base..base + len;
             let (mass, im, ii, rad) = (&mass[r.clone()], &im_all[r.clone()], &ii_all[r.clone()], &rad_all[r.clone()]);
             if let Some(h) = end {
@@ -778,6 +792,8 @@ impl<M: ContactModel> World<M> {
                 x[k] += dt * vx[k];
                 y[k] += dt * vy[k];
                 th[k] += dt * om[k];
+                st[k] = [x[k], y[k], vx[k], vy[k]];
+                wr[k] = om[k] * rad[k];
             }
             max_displacement2(x, y, om, &xref[r.clone()], &yref[r])
         };
@@ -792,6 +808,8 @@ impl<M: ContactModel> World<M> {
             x: &mut p.x,
             y: &mut p.y,
             th: &mut p.theta,
+            st: &mut self.st,
+            wr: &mut self.wr,
         };
         let pb = &self.pbounds;
         let combine = |a: Real, b: Real| if a.is_nan() || b.is_nan() { Real::NAN } else { a.max(b) };
@@ -816,7 +834,7 @@ impl<M: ContactModel> World<M> {
         let m = self.pairs.len();
         let nw = self.wc_p.len();
         let (pi, pj, pmeff, pcn, pct) = (&self.pairs.i, &self.pairs.j, &self.pmeff, &self.pcn, &self.pct);
-        let (pri, prj) = (&self.pri, &self.prj);
+        let (pri, prj, st, wr) = (&self.pri, &self.prj, &self.st, &self.wr);
         let law = self.law;
         let fast = self.fast;
         let (wc_p, wc_s, seg_a, seg_b, seg_wall) = (&self.wc_p, &self.wc_s, &self.seg_a, &self.seg_b, &self.seg_wall);
@@ -834,7 +852,7 @@ impl<M: ContactModel> World<M> {
                         ri: &pri[r.clone()],
                         rj: &prj[r],
                     };
-                    fast_pairs(&f, p, d, dt, hfs, sf)
+                    fast_pairs(&f, st, wr, d, dt, hfs, sf)
                 }
                 None => generic_pairs(&law, p, &pi[r.clone()], &pj[r.clone()], &pmeff[r], dt, hist, sf),
             }
@@ -1104,6 +1122,8 @@ struct PartMut<'a> {
     x: &'a mut [Real],
     y: &'a mut [Real],
     th: &'a mut [Real],
+    st: &'a mut [[Real; 4]],
+    wr: &'a mut [Real],
 }
 
 impl<'a> PartMut<'a> {
@@ -1117,8 +1137,23 @@ impl<'a> PartMut<'a> {
         let (x0, x1) = self.x.split_at_mut(k);
         let (y0, y1) = self.y.split_at_mut(k);
         let (th0, th1) = self.th.split_at_mut(k);
+        let (st0, st1) = self.st.split_at_mut(k);
+        let (wr0, wr1) = self.wr.split_at_mut(k);
         (
-            PartMut { base: self.base, fx: fx0, fy: fy0, tq: tq0, vx: vx0, vy: vy0, om: om0, x: x0, y: y0, th: th0 },
+            PartMut {
+                base: self.base,
+                fx: fx0,
+                fy: fy0,
+                tq: tq0,
+                vx: vx0,
+                vy: vy0,
+                om: om0,
+                x: x0,
+                y: y0,
+                th: th0,
+                st: st0,
+                wr: wr0,
+            },
             PartMut {
                 base: self.base + k,
                 fx: fx1,
@@ -1130,6 +1165,8 @@ impl<'a> PartMut<'a> {
                 x: x1,
                 y: y1,
                 th: th1,
+                st: st1,
+                wr: wr1,
             },
         )
     }
@@ -1324,52 +1361,160 @@ struct PairData<'a> {
     rj: &'a [Real],
 }
 
-/// The pair kernel for the built-in linear law without rolling resistance: one branch-free loop
-/// (contact or not is a select) that the compiler vectorises, particle data fetched with gathers.
-/// Indices are clamped with `min(n - 1)` (a no-op for valid lists) so that the bounds checks fold
-/// away without `unsafe`. Bitwise the same results as [`generic_pairs`] with `LinearModel`.
-fn fast_pairs(f: &FastLinear, p: &Particles, d: PairData<'_>, dt: Real, hfs: &mut [Real], sf: &mut [[Real; 4]]) {
+/// The pair kernel for the built-in linear law without rolling resistance, four pairs at a
+/// time in `wide::f64x4` lanes. Each pair loads the packed rows `st[i]`, `st[j]` (`[x, y, vx,
+/// vy]`, one 32-byte load each) and `ω·r` of both, and subtracts the rows; the four differences
+/// are transposed into lanes (shuffles) and the law runs branch-free on the lanes (contact or
+/// not is a select). There are no gathers: on CPUs where gathers are slow (microcoded on AMD
+/// Zen, microcode-mitigated on Intel Skylake to Ice Lake) plain loads and shuffles are several
+/// times faster. Indices are clamped with `min(n - 1)` (a no-op for valid lists) so that the
+/// bounds checks fold away without `unsafe`. The same operations in the same order as
+/// `LinearModel::force` with `s = 1` and no rolling slot (no FMA contraction, no reassociation),
+/// so bitwise the same results as [`generic_pairs`] with `LinearModel`.
+fn fast_pairs(
+    f: &FastLinear,
+    st: &[[Real; 4]],
+    wr: &[Real],
+    d: PairData<'_>,
+    dt: Real,
+    hfs: &mut [Real],
+    sf: &mut [[Real; 4]],
+) {
     let m = hfs.len();
-    let n = p.x.len();
+    let n = st.len();
     if m == 0 || n == 0 {
         return;
     }
     let last = n - 1;
-    let (px, py, pvx, pvy, pom) = (&p.x[..n], &p.y[..n], &p.vx[..n], &p.vy[..n], &p.omega[..n]);
+    let wr = &wr[..n];
     let (pi, pj, cn, ct, pri, prj, sf) =
         (&d.i[..m], &d.j[..m], &d.cn[..m], &d.ct[..m], &d.ri[..m], &d.rj[..m], &mut sf[..m]);
-    for c in 0..m {
-        let i = (pi[c] as usize).min(last);
-        let j = (pj[c] as usize).min(last);
-        let (ri, rj) = (pri[c], prj[c]);
-        let dx = px[j] - px[i];
-        let dy = py[j] - py[i];
-        let dvx = pvx[j] - pvx[i];
-        let dvy = pvy[j] - pvy[i];
-        let d2 = dx * dx + dy * dy;
-        let rs = ri + rj;
-        let d = d2.sqrt();
-        let inv = 1.0 / d;
-        let (nx, ny) = (dx * inv, dy * inv);
-        let (tx, ty) = (-ny, nx);
-        let overlap = rs - d;
-        let touch = d2 < rs * rs && overlap > 0.0;
-        let vn = dvx * nx + dvy * ny;
-        let vt = dvx * tx + dvy * ty - (pom[i] * ri + pom[j] * rj);
-        let fe = f.kn * overlap;
-        let fd = -cn[c] * vn;
-        let fnorm = fe + fd - f.f0;
-        let cap = f.mu * ((fe + f.cap_total * fd).abs() + f.f0);
-        let fs0 = hfs[c] - f.ks * vt * dt;
-        let ft0 = fs0 - ct[c] * vt;
-        let slip = ft0.abs() > cap;
-        let ft = if slip { cap.copysign(ft0) } else { ft0 };
-        let fs = if slip { ft + ct[c] * vt } else { fs0 };
-        let ax = fnorm * nx + ft * tx;
-        let ay = fnorm * ny + ft * ty;
-        hfs[c] = if touch { fs } else { 0.0 };
-        sf[c] = if touch { [ax, ay, -ri * ft - 0.0, -rj * ft + 0.0] } else { [0.0; 4] };
+    let k = LaneConsts::new(f, dt);
+    let m4 = m / 4 * 4;
+    for c0 in (0..m4).step_by(4) {
+        let mut rows = [f64x4::ZERO; 4];
+        let mut w = [0.0; 4];
+        for l in 0..4 {
+            let i = (pi[c0 + l] as usize).min(last);
+            let j = (pj[c0 + l] as usize).min(last);
+            rows[l] = f64x4::from(st[j]) - f64x4::from(st[i]);
+            w[l] = wr[i] + wr[j];
+        }
+        let [dx, dy, dvx, dvy] = transpose(rows);
+        let lanes = |a: &[Real]| f64x4::from([a[c0], a[c0 + 1], a[c0 + 2], a[c0 + 3]]);
+        let (h, rec) = linear_lanes(
+            &k,
+            dx,
+            dy,
+            dvx,
+            dvy,
+            f64x4::from(w),
+            lanes(pri),
+            lanes(prj),
+            lanes(cn),
+            lanes(ct),
+            lanes(hfs),
+        );
+        hfs[c0..c0 + 4].copy_from_slice(&h.to_array());
+        sf[c0..c0 + 4].copy_from_slice(&transpose(rec).map(|v| v.to_array()));
     }
+    if m4 < m {
+        // the last 1-3 pairs: the same lanes, padded with copies of the last pair
+        let mut rows = [f64x4::ZERO; 4];
+        let (mut w, mut ri, mut rj, mut cnl, mut ctl, mut hl) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
+        for l in 0..4 {
+            let c = (m4 + l).min(m - 1);
+            let i = (pi[c] as usize).min(last);
+            let j = (pj[c] as usize).min(last);
+            rows[l] = f64x4::from(st[j]) - f64x4::from(st[i]);
+            w[l] = wr[i] + wr[j];
+            (ri[l], rj[l], cnl[l], ctl[l], hl[l]) = (pri[c], prj[c], cn[c], ct[c], hfs[c]);
+        }
+        let [dx, dy, dvx, dvy] = transpose(rows);
+        let v = f64x4::from;
+        let (h, rec) = linear_lanes(&k, dx, dy, dvx, dvy, v(w), v(ri), v(rj), v(cnl), v(ctl), v(hl));
+        let (h, rec) = (h.to_array(), transpose(rec));
+        for c in m4..m {
+            hfs[c] = h[c - m4];
+            sf[c] = rec[c - m4].to_array();
+        }
+    }
+}
+
+/// `-v` as the scalar code has it (a sign flip; `wide`'s `Neg` is `0 - v`, which differs at
+/// zero).
+#[inline(always)]
+fn neg(v: f64x4) -> f64x4 {
+    v ^ f64x4::splat(-0.0)
+}
+
+/// 4 x 4 transpose: rows to columns.
+#[inline(always)]
+fn transpose(r: [f64x4; 4]) -> [f64x4; 4] {
+    let a = r.map(|v| v.to_array());
+    [0, 1, 2, 3].map(|c| f64x4::from([a[0][c], a[1][c], a[2][c], a[3][c]]))
+}
+
+/// The constants of [`FastLinear`] splatted into lanes, once per kernel call.
+struct LaneConsts {
+    kn: f64x4,
+    ks_dt: (f64x4, f64x4),
+    mu: f64x4,
+    f0: f64x4,
+    cap_total: f64x4,
+}
+
+impl LaneConsts {
+    fn new(f: &FastLinear, dt: Real) -> Self {
+        let s = f64x4::splat;
+        LaneConsts { kn: s(f.kn), ks_dt: (s(f.ks), s(dt)), mu: s(f.mu), f0: s(f.f0), cap_total: s(f.cap_total) }
+    }
+}
+
+/// Four pairs of [`fast_pairs`]: from the separation `(dx, dy)`, the relative velocity
+/// `(dvx, dvy)`, `w = ω_i r_i + ω_j r_j`, the radii, the dashpots and the shear history `fs`,
+/// the new history and the force records as the columns `[fx, fy, t_i, t_j]` (zeros when
+/// apart). Each line is the scalar law's line, in the same order.
+#[inline(always)]
+fn linear_lanes(
+    k: &LaneConsts,
+    dx: f64x4,
+    dy: f64x4,
+    dvx: f64x4,
+    dvy: f64x4,
+    w: f64x4,
+    ri: f64x4,
+    rj: f64x4,
+    cn: f64x4,
+    ct: f64x4,
+    hfs: f64x4,
+) -> (f64x4, [f64x4; 4]) {
+    let zero = f64x4::ZERO;
+    let d2 = dx * dx + dy * dy;
+    let rs = ri + rj;
+    let d = d2.sqrt();
+    let inv = f64x4::ONE / d;
+    let (nx, ny) = (dx * inv, dy * inv);
+    let (tx, ty) = (neg(ny), nx);
+    let overlap = rs - d;
+    let touch = d2.cmp_lt(rs * rs) & overlap.cmp_gt(zero);
+    let vn = dvx * nx + dvy * ny;
+    let vt = dvx * tx + dvy * ty - w;
+    let fe = k.kn * overlap;
+    let fd = neg(cn) * vn;
+    let fnorm = fe + fd - k.f0;
+    let cap = k.mu * ((fe + k.cap_total * fd).abs() + k.f0);
+    let (ks, dt) = k.ks_dt;
+    let fs0 = hfs - ks * vt * dt;
+    let ft0 = fs0 - ct * vt;
+    let slip = ft0.abs().cmp_gt(cap);
+    let ft = slip.blend(cap.copysign(ft0), ft0);
+    let fs = slip.blend(ft + ct * vt, fs0);
+    let ax = fnorm * nx + ft * tx;
+    let ay = fnorm * ny + ft * ty;
+    let ti = neg(ri) * ft - zero;
+    let tj = neg(rj) * ft + zero;
+    (touch.blend(fs, zero), [touch.blend(ax, zero), touch.blend(ay, zero), touch.blend(ti, zero), touch.blend(tj, zero)])
 }
 
 #[cfg(test)]
@@ -1412,7 +1557,7 @@ mod tests {
             let m = pi.len();
             let meff: Vec<Real> = (0..m).map(|k| 1.0 / (p.inv_mass[pi[k] as usize] + p.inv_mass[pj[k] as usize])).collect();
             for spec in laws() {
-                let f = fast_law(&spec).expect("fast law");
+                let f = LinearModel::new(&spec).linear_kernel().expect("fast law");
                 let law = LinearModel::new(&spec);
                 let (cn, ct): (Vec<Real>, Vec<Real>) = meff.iter().map(|&me| f.damping_coefficients(me)).unzip();
                 let h0: Vec<History> = (0..m).map(|k| History { fs: fs * (k as Real - 2.0), mr: 0.0 }).collect();
@@ -1423,7 +1568,9 @@ mod tests {
                 let ri: Vec<Real> = pi.iter().map(|&i| p.radius[i as usize]).collect();
                 let rj: Vec<Real> = pj.iter().map(|&j| p.radius[j as usize]).collect();
                 let d = PairData { i: &pi, j: &pj, cn: &cn, ct: &ct, ri: &ri, rj: &rj };
-                fast_pairs(&f, &p, d, dt, &mut hb, &mut sb);
+                let st: Vec<[Real; 4]> = (0..n).map(|i| [p.x[i], p.y[i], p.vx[i], p.vy[i]]).collect();
+                let wr: Vec<Real> = (0..n).map(|i| p.omega[i] * p.radius[i]).collect();
+                fast_pairs(&f, &st, &wr, d, dt, &mut hb, &mut sb);
                 for k in 0..m {
                     prop_assert_eq!(ha[k].fs.to_bits(), hb[k].to_bits(), "history of pair {}", k);
                     for c in 0..4 {
@@ -1436,10 +1583,13 @@ mod tests {
     }
 
     #[test]
-    fn rolling_resistance_takes_the_generic_path() {
+    fn hertz_and_rolling_resistance_take_the_generic_path() {
         let mut l = ContactLawSpec::default();
         l.rolling = RollingSpec::Linear { mu_r: 0.1 };
-        assert!(fast_law(&l).is_none());
-        assert!(fast_law(&ContactLawSpec::default()).is_some());
+        assert!(LinearModel::new(&l).linear_kernel().is_none());
+        assert!(LinearModel::new(&ContactLawSpec::default()).linear_kernel().is_some());
+        let mut hertz = ContactLawSpec::default();
+        hertz.normal = rodbox_contact::NormalSpec::hertz(10.35e6, 1e-4);
+        assert!(LinearModel::new(&hertz).linear_kernel().is_none());
     }
 }
