@@ -1,6 +1,7 @@
-//! Criterion bench of the contact kernel (the linear law on fixed inputs), of one engine step
+//! Criterion bench of the contact law (the linear law on fixed inputs), of the two pair kernels
+//! (vectorised and generic) on the settled peer bed's pair list, of one engine step of the peer
+//! bed, and of a fused 100-step run of it.
 #![allow(missing_docs)]
-//! of the peer bed, and of a fused 100-step run of it.
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, DampingSpec, History};
 
@@ -33,6 +34,22 @@ fn kernel(c: &mut Criterion) {
             black_box(acc)
         })
     });
+    g.finish();
+
+    // the two pair kernels alone on the settled bed's pair list (20000 steps: 6029 candidate
+    // pairs, ~60 % touching); the same bits (fast_kernel_equals_generic_bitwise), checked here
+    // once more on this list before timing
+    let mut settled = rodbox::bench::bed_world(100, 20).expect("bed");
+    settled.run(20_000).expect("settle");
+    let mut pk = rodbox_sim::PairKernels::of(&settled);
+    let mut pg = rodbox_sim::PairKernels::of(&settled);
+    assert!(pk.fast(5e-6), "the bed's law has the fast kernel");
+    pg.generic(5e-6);
+    assert!(pk.records().iter().zip(pg.records()).all(|(a, b)| a == b), "fast and generic records differ");
+    let mut g = c.benchmark_group("pair_kernel");
+    g.throughput(Throughput::Elements(pk.len() as u64));
+    g.bench_function("fast_bed_settled", |b| b.iter(|| black_box(pk.fast(black_box(5e-6)))));
+    g.bench_function("generic_bed_settled", |b| b.iter(|| pg.generic(black_box(5e-6))));
     g.finish();
 
     let mut world = rodbox::bench::bed_world(100, 20).expect("bed");

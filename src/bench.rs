@@ -68,6 +68,10 @@ pub struct BedBench {
     pub floor_force_n: f64,
     /// Neighbour-list builds.
     pub rebuilds: u64,
+    /// Candidate pairs of the Verlet list at the end (pairs the kernel evaluates each step).
+    pub candidate_pairs: usize,
+    /// Touching particle-particle and particle-wall contacts at the end.
+    pub touching_contacts: (usize, usize),
     /// Peak resident set size of the process (KiB), if known.
     pub peak_rss_kib: Option<u64>,
 }
@@ -93,6 +97,8 @@ pub fn run_bed(nx: usize, ny: usize, steps: u64) -> Result<BedBench, SimError> {
         kinetic_energy_j: w.kinetic_energy(),
         floor_force_n: -w.walls[0].force.y,
         rebuilds: w.rebuilds,
+        candidate_pairs: w.candidate_pairs(),
+        touching_contacts: w.contact_counts(),
         peak_rss_kib: peak_rss_kib(),
     })
 }

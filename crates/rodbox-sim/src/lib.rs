@@ -29,6 +29,8 @@ mod world;
 
 pub use measure::{disk_rect_area, Rect, RegionStress};
 pub use spec::{EndFriction, MaterialSpec, SimSpec};
+#[doc(hidden)]
+pub use world::PairKernels;
 pub use world::{SimError, WallContactRecord, World};
 
 /// The engine with the paper's linear law (the only law so far).

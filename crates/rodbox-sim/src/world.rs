@@ -1350,6 +1350,88 @@ fn generic_pairs<M: ContactModel>(
     }
 }
 
+/// The two pair kernels on a frozen copy of a world's pair list, for the criterion bench
+/// (`benches/contact_kernel.rs`): the vectorised kernel and the generic one on the same pairs,
+/// positions and velocities. Not part of the engine's interface.
+#[doc(hidden)]
+pub struct PairKernels<M: ContactModel> {
+    p: Particles,
+    pi: Vec<u32>,
+    pj: Vec<u32>,
+    meff: Vec<Real>,
+    cn: Vec<Real>,
+    ct: Vec<Real>,
+    ri: Vec<Real>,
+    rj: Vec<Real>,
+    st: Vec<[Real; 4]>,
+    wr: Vec<Real>,
+    hist: Vec<History>,
+    hfs: Vec<Real>,
+    sf: Vec<[Real; 4]>,
+    law: M,
+    fast: Option<FastLinear>,
+}
+
+impl<M: ContactModel> PairKernels<M> {
+    /// A copy of `w`'s current pair list, particles and shear histories.
+    pub fn of(w: &World<M>) -> Self {
+        let p = w.p.clone();
+        let m = w.pairs.len();
+        let n = p.len();
+        let (pi, pj) = (w.pairs.i.clone(), w.pairs.j.clone());
+        let ri: Vec<Real> = pi.iter().map(|&i| p.radius[i as usize]).collect();
+        let rj: Vec<Real> = pj.iter().map(|&j| p.radius[j as usize]).collect();
+        let fs = |k: usize| w.hfs.get(k).copied().or(w.hist.get(k).map(|h| h.fs)).unwrap_or(0.0);
+        let (cn, ct) = if w.pcn.len() == m { (w.pcn.clone(), w.pct.clone()) } else { (vec![0.0; m], vec![0.0; m]) };
+        PairKernels {
+            st: (0..n).map(|i| [p.x[i], p.y[i], p.vx[i], p.vy[i]]).collect(),
+            wr: (0..n).map(|i| p.omega[i] * p.radius[i]).collect(),
+            hist: (0..m).map(|k| History { fs: fs(k), mr: 0.0 }).collect(),
+            hfs: (0..m).map(fs).collect(),
+            sf: vec![[0.0; 4]; m],
+            meff: w.pmeff.clone(),
+            p,
+            pi,
+            pj,
+            cn,
+            ct,
+            ri,
+            rj,
+            law: w.law,
+            fast: w.fast,
+        }
+    }
+
+    /// Candidate pairs.
+    pub fn len(&self) -> usize {
+        self.pi.len()
+    }
+
+    /// True without pairs.
+    pub fn is_empty(&self) -> bool {
+        self.pi.is_empty()
+    }
+
+    /// One sweep of the vectorised kernel over all pairs; false (and nothing done) when the
+    /// world's law has none.
+    pub fn fast(&mut self, dt: Real) -> bool {
+        let Some(f) = self.fast else { return false };
+        let d = PairData { i: &self.pi, j: &self.pj, cn: &self.cn, ct: &self.ct, ri: &self.ri, rj: &self.rj };
+        fast_pairs(&f, &self.st, &self.wr, d, dt, &mut self.hfs, &mut self.sf);
+        true
+    }
+
+    /// One sweep of the generic kernel (`ContactModel::force` per pair) over all pairs.
+    pub fn generic(&mut self, dt: Real) {
+        generic_pairs(&self.law, &self.p, &self.pi, &self.pj, &self.meff, dt, &mut self.hist, &mut self.sf);
+    }
+
+    /// The force records of the last sweep, `[fx, fy, t_i, t_j]` per pair.
+    pub fn records(&self) -> &[[Real; 4]] {
+        &self.sf
+    }
+}
+
 /// The constant per-pair inputs of [`fast_pairs`] (set at each list build): particle indices,
 /// damping coefficients, radii.
 struct PairData<'a> {
@@ -1421,7 +1503,8 @@ fn fast_pairs(
     if m4 < m {
         // the last 1-3 pairs: the same lanes, padded with copies of the last pair
         let mut rows = [f64x4::ZERO; 4];
-        let (mut w, mut ri, mut rj, mut cnl, mut ctl, mut hl) = ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
+        let (mut w, mut ri, mut rj, mut cnl, mut ctl, mut hl) =
+            ([0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4], [0.0; 4]);
         for l in 0..4 {
             let c = (m4 + l).min(m - 1);
             let i = (pi[c] as usize).min(last);
@@ -1514,7 +1597,10 @@ fn linear_lanes(
     let ay = fnorm * ny + ft * ty;
     let ti = neg(ri) * ft - zero;
     let tj = neg(rj) * ft + zero;
-    (touch.blend(fs, zero), [touch.blend(ax, zero), touch.blend(ay, zero), touch.blend(ti, zero), touch.blend(tj, zero)])
+    (
+        touch.blend(fs, zero),
+        [touch.blend(ax, zero), touch.blend(ay, zero), touch.blend(ti, zero), touch.blend(tj, zero)],
+    )
 }
 
 #[cfg(test)]
