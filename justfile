@@ -44,7 +44,8 @@ prove *args:
 diagnose *args:
     cargo run --release -- diagnose {{args}}
 
-# an AVX-512 build that lets LLVM use 512-bit vectors (same bits, ~1.15-1.2x faster on the peer
-# bed here; rustc warns that `prefer-256-bit` is an unstable tuning feature): target/wide/release/rodbox
+# a build for this machine's own CPU (target/wide/release/rodbox; same bits). With 512-bit vectors
+# allowed it may gain on an AVX-512 machine — not measured since the pair kernel's explicit 4-lane
+# vectors (docs/performance.md, "Build flags"); rustc warns that `prefer-256-bit` is unstable
 build-wide:
     RUSTFLAGS="-C target-cpu=native -C target-feature=-prefer-256-bit" cargo build --release --target-dir target/wide
