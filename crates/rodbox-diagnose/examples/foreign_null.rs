@@ -13,10 +13,13 @@
 //! Environment: `SCATTER_SEEDS` (default 3), `SCATTER_JITTER_D` (default: the jitter of the
 //! evaluations, 1e-4), `SCATTER_DT` (comma-separated time-step safety factors of extra
 //! realisations), `FIT_STIFFNESS=1` (kn/ks with μ, 16 evaluations), `CANDIDATES` (comma-separated
-//! names, default all), `EXCLUDE` (comma-separated features left out of the losses).
+//! names, default all), `EXCLUDE` (comma-separated features left out of the losses),
+//! `MODEL_FORM=0` (no model-form term: the 2 % tolerance alone, the rule before it),
+//! `CALIBRATE=1` (no model-form term and no tolerance: the sd of `diagnosis.json` is then every
+//! other part of it, the `sd_other` of the model-form calibration rows; with mode `truth`, what
+//! `benches/peer/foreign/model_form_rows.py` reads).
 
-use rodbox_contact::{CoulombCap, DampingSpec};
-use rodbox_diagnose::{diagnose_files, Candidate, DiagnoseConfig};
+use rodbox_diagnose::{diagnose_files, lammps_rig, Candidate, DiagnoseConfig};
 use std::path::PathBuf;
 
 fn env<T: std::str::FromStr>(k: &str) -> Option<T> {
@@ -29,16 +32,8 @@ fn main() {
     let out = PathBuf::from(args.get(2).map(String::as_str).unwrap_or("foreign-null-out"));
     let mode = args.get(3).map(String::as_str).unwrap_or("full");
     let mut cfg = DiagnoseConfig::default();
-    let s = &mut cfg.scenario;
-    s.gap_m = 0.0;
-    s.platen_rotate = false;
-    s.model.local_damping = 0.0;
-    let c = &mut s.model.material.contact;
-    c.damping = DampingSpec::MassVelocity { gamma_n: 6720.0, gamma_t: 0.0 };
-    c.coulomb_cap = CoulombCap::Total;
-    let (kn, ks) = (c.kn(), c.ks());
-    let mu = 0.3819;
-    c.set_kn_ks_mu(kn, ks, mu);
+    lammps_rig(&mut cfg);
+    let mu = cfg.scenario.model.material.contact.mu();
     if let Some(n) = env("SCATTER_SEEDS") {
         cfg.scatter_seeds = n;
     }
@@ -51,6 +46,13 @@ fn main() {
     }
     if let Ok(v) = std::env::var("EXCLUDE") {
         cfg.excluded_features = v.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect();
+    }
+    if env::<u32>("MODEL_FORM") == Some(0) {
+        cfg.model_form = [0.0; rodbox_diagnose::NF];
+    }
+    if env::<u32>("CALIBRATE") == Some(1) {
+        cfg.model_tolerance = 0.0;
+        cfg.model_form = [0.0; rodbox_diagnose::NF];
     }
     if let Ok(v) = std::env::var("CANDIDATES") {
         cfg.candidates = Candidate::all().into_iter().filter(|c| v.split(',').any(|n| n.trim() == c.name())).collect();

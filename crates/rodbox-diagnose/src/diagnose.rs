@@ -3,6 +3,7 @@
 use crate::features::{
     feature_sd, features, mean_var, quantum, Features, Instrument, FEATURE_NAMES, FEATURE_UNITS, NF,
 };
+use crate::model_form::MODEL_FORM;
 use crate::recording::Recording;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -281,8 +282,14 @@ pub struct DiagnoseConfig {
     #[serde(default = "two")]
     pub interval_seeds: usize,
     /// Relative model-form tolerance added to every feature's sd, as a fraction of the feature's
-    /// mean magnitude over the recordings (default 0.02).
+    /// mean magnitude over the recordings (default 0.02); per feature the larger of it and
+    /// `model_form` is used.
     pub model_tolerance: f64,
+    /// Relative model-form sd of each feature (order of [`FEATURE_NAMES`]): how far two codes of
+    /// the same model disagree, calibrated on other codes' null recordings (default
+    /// [`MODEL_FORM`], see [`crate::model_form`]).
+    #[serde(default = "model_form_default")]
+    pub model_form: [f64; NF],
     /// Whether to rerun the base model at half the shear speed (default true).
     pub rate_check: bool,
     /// Seed offset of the packing perturbations (default 1).
@@ -324,6 +331,7 @@ impl Default for DiagnoseConfig {
             interval_delta_chi2: 4.0,
             interval_seeds: 2,
             model_tolerance: 0.02,
+            model_form: MODEL_FORM,
             rate_check: true,
             seed: 1,
             dt_safety: None,
@@ -335,6 +343,10 @@ impl Default for DiagnoseConfig {
 
 fn two() -> usize {
     2
+}
+
+fn model_form_default() -> [f64; NF] {
+    MODEL_FORM
 }
 
 fn twenty_four() -> usize {
@@ -1386,7 +1398,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
             real_mean[c][j] = m;
             real_var[c][j] = var_sim;
             let var_sim = var_sim / cfg.seeds_per_eval.max(1) as f64;
-            let tol = cfg.model_tolerance * scale[j];
+            let tol = cfg.model_tolerance.max(cfg.model_form[j]) * scale[j];
             let q = if FEATURE_UNITS[j] == "mm" { 0.01 } else { 0.3 };
             sd[c][j] = if cfg.excluded_features.iter().any(|x| x == FEATURE_NAMES[j]) {
                 f64::NAN // not compared: its z is NaN, left out of every loss

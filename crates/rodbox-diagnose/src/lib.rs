@@ -60,6 +60,8 @@
 
 pub mod diagnose;
 pub mod features;
+pub mod foreign;
+pub mod model_form;
 pub mod prove;
 pub mod rate;
 pub mod recording;
@@ -70,6 +72,7 @@ pub mod wall_recording;
 
 pub use diagnose::{diagnose, Candidate, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis, Params};
 pub use features::{feature_sd, features, quantum, Features, Instrument, FEATURE_NAMES, FEATURE_UNITS, NF};
+pub use foreign::{lammps_rig, prove_foreign, ForeignConfig, ForeignEffect};
 pub use prove::{prove, Hidden, ProveConfig, ProveReport};
 pub use recording::{normal_stress_from_name, parse_recording, Recording, RecordingError};
 pub use wall_diagnose::{

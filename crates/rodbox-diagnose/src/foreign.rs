@@ -1,0 +1,467 @@
+//! The foreign proof (`rodbox prove --foreign lammps`): recordings made by another code, with one
+//! effect concealed or none, diagnosed blind.
+//!
+//! Why: the own-data proof ([`crate::prove`]) generates its recordings with rodbox, so it cannot
+//! show that the diagnosis names no physics where only the code differs (issue 19: a LAMMPS null
+//! was named `cohesion`). Here LAMMPS makes the recordings from `benches/peer/foreign/direct-shear.in`
+//! (a copy of the shared `direct-shear.in` with the concealed effects that `pair granular` and its
+//! walls provide, each off by default): nulls (replicates by `-var JIT`, a random packing jitter),
+//! rolling resistance (`rolling sds`), a Hertz normal law, friction of the box walls and the platen,
+//! and a constant adhesive pull (a `pair_style table` overlay, as `ds-lammps-example` was made). The
+//! magnitudes are drawn from a seed inside the candidates' plausible ranges; each recording is then
+//! made instrument-like: a record every `stride` LAMMPS records (stride drawn in 1..=`max_stride`),
+//! each the mean of the records in its interval (an averaging load cell), then the noise and
+//! quantisation of [`crate::prove::add_noise`] (1 % of the causal 5-record amplitude, 0.01 mm,
+//! 0.3 kPa). The diagnosis gets the recordings, the settled positions as packings and the scenario
+//! written from the test description ([`lammps_rig`]), nothing else.
+//!
+//! The truth's magnitude is given in the candidate's parameter (rolling: LAMMPS μ_roll, the same
+//! torque cap μ·R_eff·F_n as rodbox's μ_r; Hertz: F_ref, the force at which the secant stiffness is
+//! kn; walls: μ of the walls and the platen; adhesion: the pull F0 per contact, rodbox's f0). The
+//! laws are not identical (LAMMPS keeps a linear tangential spring under Hertz where rodbox scales
+//! ks Mindlin-like; its adhesion ramps over F0/kn beyond contact), which is the point: the proof
+//! measures the diagnosis on another code's physics.
+
+use crate::diagnose::{diagnose, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis};
+use crate::prove::{add_noise, ProveCase, ProveReport};
+use crate::recording::parse_recording;
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use rayon::prelude::*;
+use rodbox_contact::{CoulombCap, DampingSpec};
+use rodbox_scenarios::Control;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// The LAMMPS input of the foreign proof (`benches/peer/foreign/direct-shear.in`).
+pub const DIRECT_SHEAR_IN: &str = include_str!("../../../benches/peer/foreign/direct-shear.in");
+
+/// What a foreign case conceals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum ForeignEffect {
+    /// The null model (a replicate: its own packing jitter).
+    None,
+    /// `rolling sds` with μ_roll drawn in [0.05, 0.3].
+    Rolling,
+    /// Hertz normal law, F_ref drawn log-uniformly in [10, 100] N.
+    Hertz,
+    /// Friction of the box walls and the platen, μ drawn in [0.1, 0.5].
+    WallFriction,
+    /// Constant adhesive pull F0 drawn in [3, 10] N.
+    Adhesion,
+}
+
+impl ForeignEffect {
+    /// The name the diagnosis should give.
+    pub fn name(self) -> &'static str {
+        match self {
+            ForeignEffect::None => "none",
+            ForeignEffect::Rolling => "rolling_resistance",
+            ForeignEffect::Hertz => "hertz_contact",
+            ForeignEffect::WallFriction => "wall_friction",
+            ForeignEffect::Adhesion => "cohesion",
+        }
+    }
+
+    /// Draws the magnitude (None for the null).
+    pub fn draw(self, rng: &mut Pcg64) -> Option<f64> {
+        match self {
+            ForeignEffect::None => None,
+            ForeignEffect::Rolling => Some(rng.gen_range(0.05..0.3)),
+            ForeignEffect::Hertz => Some(rng.gen_range(10f64.ln()..100f64.ln()).exp()),
+            ForeignEffect::WallFriction => Some(rng.gen_range(0.1..0.5)),
+            ForeignEffect::Adhesion => Some(rng.gen_range(3.0..10.0)),
+        }
+    }
+
+    /// The LAMMPS variable that sets it (`-var NAME value`).
+    pub fn lammps_var(self) -> Option<&'static str> {
+        match self {
+            ForeignEffect::None => None,
+            ForeignEffect::Rolling => Some("ROLL"),
+            ForeignEffect::Hertz => Some("HERTZ"),
+            ForeignEffect::WallFriction => Some("MUW"),
+            ForeignEffect::Adhesion => Some("COH"),
+        }
+    }
+}
+
+/// Settings of the foreign proof.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ForeignConfig {
+    /// The LAMMPS executable (default `lmp`).
+    pub lmp: PathBuf,
+    /// Where the LAMMPS runs and the recording folders are written (one `case_<k>` each).
+    pub work_dir: PathBuf,
+    /// The cases, in order.
+    pub cases: Vec<ForeignEffect>,
+    /// Normal stresses (Pa).
+    pub normal_stresses_pa: Vec<f64>,
+    /// Shear displacement of the runs (m).
+    pub shear_m: f64,
+    /// Largest record stride of the instrument (1: every LAMMPS record, 1e-5 m).
+    pub max_stride: usize,
+    /// Seed of the draws (magnitudes, jitters, strides, noise).
+    pub seed: u64,
+    /// The diagnosis (its scenario is the LAMMPS rig, [`lammps_rig`]).
+    pub diagnose: DiagnoseConfig,
+    /// Diagnose only these cases (from 1; empty = all); the others are drawn, not run.
+    pub only_cases: Vec<usize>,
+}
+
+impl Default for ForeignConfig {
+    /// The full foreign proof: the four stresses of the shared input, 6 mm, 12 cases (3 nulls, 3
+    /// each of rolling and adhesion, 2 Hertz, 1 wall friction), the default diagnosis.
+    fn default() -> Self {
+        use ForeignEffect as E;
+        let mut diagnose = DiagnoseConfig::default();
+        lammps_rig(&mut diagnose);
+        Self {
+            lmp: PathBuf::from("lmp"),
+            work_dir: PathBuf::from("results/prove-foreign/lammps"),
+            cases: vec![
+                E::None,
+                E::Rolling,
+                E::Adhesion,
+                E::Hertz,
+                E::None,
+                E::WallFriction,
+                E::Rolling,
+                E::Adhesion,
+                E::None,
+                E::Hertz,
+                E::Rolling,
+                E::Adhesion,
+            ],
+            normal_stresses_pa: vec![27240.0, 54480.0, 108960.0, 217930.0],
+            shear_m: 0.006,
+            max_stride: 4,
+            seed: 19,
+            diagnose,
+            only_cases: Vec::new(),
+        }
+    }
+}
+
+impl ForeignConfig {
+    /// The reduced foreign proof (CI, `--quick`): two stresses (27.24 fitted, 108.96 kPa held
+    /// out), 3 mm, one null and one adhesion case, cohesion and rolling resistance as candidates,
+    /// a coarse search, no rate check.
+    pub fn quick() -> Self {
+        let mut c = ForeignConfig { cases: vec![ForeignEffect::None, ForeignEffect::Adhesion], ..Default::default() };
+        c.normal_stresses_pa = vec![27240.0, 108960.0];
+        c.shear_m = 0.003;
+        let d = &mut c.diagnose;
+        d.candidates = vec![crate::Candidate::Cohesion, crate::Candidate::RollingResistance];
+        d.golden_iters = 4;
+        d.mu_factors = vec![0.8, 1.25];
+        d.refine_iters = 0;
+        d.refine2d_top = 1;
+        d.refine2d_evals = 8;
+        d.mu_extend = 0;
+        d.rate_check = false;
+        d.interval_seeds = 1;
+        c
+    }
+}
+
+/// Sets the scenario of `cfg` to the rig of `direct-shear.in` as its description gives it: zero
+/// gap, sharp split edges, a 0.5 kg platen moving vertically only, no local damping, a
+/// mass-velocity normal dashpot 6720 1/s, a total Coulomb cap and μ = 0.3819 (kn, ks: Table 1's,
+/// the input's).
+pub fn lammps_rig(cfg: &mut DiagnoseConfig) {
+    let s = &mut cfg.scenario;
+    s.gap_m = 0.0;
+    s.platen_rotate = false;
+    s.model.local_damping = 0.0;
+    let c = &mut s.model.material.contact;
+    c.damping = DampingSpec::MassVelocity { gamma_n: 6720.0, gamma_t: 0.0 };
+    c.coulomb_cap = CoulombCap::Total;
+    let (kn, ks) = (c.kn(), c.ks());
+    c.set_kn_ks_mu(kn, ks, 0.3819);
+}
+
+/// The adhesion table of `pair_style table` (`linear 100001`, keyword `ADH`): force −F0 for
+/// r ≤ d, released linearly to 0 over ε = F0/kn beyond contact, points equally spaced in r²
+/// from 0.0055 m (as `ds-lammps-example`'s table).
+pub fn adhesion_table(f0: f64, kn: f64, d: f64) -> String {
+    let eps = f0 / kn;
+    let n = 100_001;
+    let (r2a, r2b) = (0.0055f64.powi(2), (d + eps).powi(2));
+    let mut s = format!("ADH\nN {n} RSQ 0.0055 {:.12}\n\n", d + eps);
+    for i in 0..n {
+        let r = (r2a + (r2b - r2a) * i as f64 / (n - 1) as f64).sqrt();
+        let (e, f) = if r <= d {
+            (-f0 * eps / 2.0 - f0 * (d - r), -f0)
+        } else {
+            let x = (d + eps - r).max(0.0);
+            (-f0 * x * x / (2.0 * eps), -f0 * x / eps)
+        };
+        s.push_str(&format!("{} {r:.12e} {e:.12e} {f:.12e}\n", i + 1));
+    }
+    s
+}
+
+/// Runs LAMMPS for one normal stress in `dir` with the extra `-var` pairs; returns `rec_SIG.csv`
+/// and `settled_SIG.dump` as text.
+pub fn run_lammps(
+    lmp: &Path,
+    dir: &Path,
+    sigma_pa: f64,
+    vars: &[(String, String)],
+) -> Result<(String, String), DiagnoseError> {
+    let io = |e: std::io::Error| DiagnoseError::Input(format!("foreign proof, {}: {e}", dir.display()));
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let input = dir.join("direct-shear.in");
+    std::fs::write(&input, DIRECT_SHEAR_IN).map_err(io)?;
+    let sig = format!("{sigma_pa:.0}");
+    let mut cmd = Command::new(lmp);
+    cmd.current_dir(dir).args(["-in", "direct-shear.in", "-var", "SIG", &sig, "-var", "OUT", ".", "-log"]);
+    cmd.arg(format!("log_{sig}.txt"));
+    for (k, v) in vars {
+        cmd.args(["-var", k, v]);
+    }
+    let out =
+        cmd.output().map_err(|e| DiagnoseError::Input(format!("foreign proof: cannot run {}: {e}", lmp.display())))?;
+    if !out.status.success() {
+        let tail: String = String::from_utf8_lossy(&out.stdout).lines().rev().take(5).collect::<Vec<_>>().join(" | ");
+        return Err(DiagnoseError::Input(format!("LAMMPS failed at SIG = {sig} Pa in {}: {tail}", dir.display())));
+    }
+    let rd = |n: String| std::fs::read_to_string(dir.join(&n)).map_err(io);
+    Ok((rd(format!("rec_{sig}.csv"))?, rd(format!("settled_{sig}.dump"))?))
+}
+
+/// The instrument's recording of a LAMMPS `rec_SIG.csv`: the rest row, then one record per
+/// `stride` LAMMPS records, each the mean of the records in its interval, with the noise and
+/// quantisation of [`add_noise`]; CSV text as the readers take it.
+pub fn instrument_recording(rec_csv: &str, stride: usize, rng: &mut Pcg64) -> Result<String, DiagnoseError> {
+    let bad = |what: String| DiagnoseError::Input(format!("LAMMPS record: {what}"));
+    let mut rows: Vec<[f64; 3]> = Vec::new();
+    for l in rec_csv.lines().skip(1).filter(|l| !l.starts_with('#')) {
+        let f: Vec<f64> = l
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(format!("{l:?}: {e}")))?;
+        if f.len() < 5 {
+            return Err(bad(format!("{l:?}: {} fields, expected 7", f.len())));
+        }
+        if rows.is_empty() || f[1] > 0.0 {
+            rows.push([f[1] * 1e3, f[2] * 1e-3, f[4] * 1e3]);
+        }
+    }
+    let stride = stride.max(1);
+    let mut recs = vec![rows[0]];
+    for block in rows[1..].chunks(stride).filter(|b| b.len() == stride) {
+        let m = |k: usize| block.iter().map(|r| r[k]).sum::<f64>() / stride as f64;
+        recs.push([block[stride - 1][0], m(1), m(2)]);
+    }
+    let col = |k: usize| recs.iter().map(|r| r[k]).collect::<Vec<f64>>();
+    let (mut u, t, mut v) =
+        (add_noise(&col(0), 0.01, rng), add_noise(&col(1), 0.3, rng), add_noise(&col(2), 0.01, rng));
+    u[0] = 0.0;
+    v[0] = 0.0;
+    let mut s = String::from("shear_displacement_mm,shear_stress_kPa,platen_vertical_displacement_mm\n");
+    for i in 0..u.len() {
+        s.push_str(&format!("{:.2},{:.1},{:.2}\n", u[i], t[i], v[i]));
+    }
+    Ok(s)
+}
+
+/// The settled particles (type 1) of a LAMMPS dump as the packing CSV (`id,x_m,y_m,radius_m`).
+pub fn dump_to_packing(dump: &str) -> Result<String, DiagnoseError> {
+    let start = dump
+        .lines()
+        .position(|l| l.starts_with("ITEM: ATOMS"))
+        .ok_or_else(|| DiagnoseError::Input("LAMMPS dump: no ITEM: ATOMS section".into()))?;
+    let mut s = String::from("id,x_m,y_m,radius_m\n");
+    for l in dump.lines().skip(start + 1) {
+        let p: Vec<&str> = l.split_whitespace().collect();
+        if p.len() >= 5 && p[1] == "1" {
+            s.push_str(&format!("{},{},{},{}\n", p[0], p[2], p[3], p[4]));
+        }
+    }
+    Ok(s)
+}
+
+/// One case: the LAMMPS runs at every stress (in parallel), the recording folder `dir`, and the
+/// diagnosis inputs.
+fn generate_case(
+    cfg: &ForeignConfig,
+    dir: &Path,
+    vars: &[(String, String)],
+    strides: &[usize],
+    noise_seed: u64,
+) -> Result<Vec<CaseInput>, DiagnoseError> {
+    let runs: Vec<(String, String)> = cfg
+        .normal_stresses_pa
+        .par_iter()
+        .map(|&sg| run_lammps(&cfg.lmp, &dir.join("lammps"), sg, vars))
+        .collect::<Result<_, _>>()?;
+    let mut rng = Pcg64::seed_from_u64(noise_seed);
+    let mut inputs = Vec::new();
+    for ((rec, dump), (&sg, &stride)) in runs.iter().zip(cfg.normal_stresses_pa.iter().zip(strides)) {
+        let name = format!("sigma_{sg:.0}.csv");
+        let text = instrument_recording(rec, stride, &mut rng)?;
+        let pack = dump_to_packing(dump)?;
+        let io = |e: std::io::Error| DiagnoseError::Input(format!("foreign proof, {}: {e}", dir.display()));
+        std::fs::write(dir.join(&name), &text).map_err(io)?;
+        std::fs::write(dir.join(format!("settled_positions_{name}")), &pack).map_err(io)?;
+        let recording = parse_recording(&text, &name, None, &[]).map_err(|e| DiagnoseError::Input(e.to_string()))?;
+        let packing = rodbox_packing::parse_csv(&pack).map_err(|e| DiagnoseError::Input(format!("{name}: {e}")))?;
+        inputs.push(CaseInput { recording, packing: Some(packing) });
+    }
+    Ok(inputs)
+}
+
+/// The row of the proof's table for one diagnosed case.
+fn score_case(k: usize, effect: ForeignEffect, truth: Option<f64>, d: &Diagnosis) -> ProveCase {
+    let acc = d.candidates.iter().find(|c| c.accepted);
+    let within = match (truth, acc) {
+        (Some(t), Some(c)) if c.name == effect.name() => Some(t >= c.interval[0] && t <= c.interval[1]),
+        _ => None,
+    };
+    ProveCase {
+        case: k + 1,
+        truth: effect.name().into(),
+        true_value: truth,
+        named: d.missing_physics.clone(),
+        recovered: acc.map(|c| c.value),
+        interval: acc.map(|c| c.interval),
+        within_interval: within,
+        heldout: [d.errors.heldout_before, d.errors.heldout_after],
+        indistinguishable_from: d
+            .candidates
+            .first()
+            .map(|c| c.indistinguishable_from.iter().map(|o| o.name.clone()).collect())
+            .unwrap_or_default(),
+        consistent_set: std::iter::once(d.missing_physics.clone())
+            .chain(d.also_consistent_with.iter().map(|a| a.name.clone()))
+            .collect(),
+    }
+}
+
+/// Whether `lmp` runs (`lmp -h`); the reason when it does not.
+pub fn lammps_available(lmp: &Path) -> Result<(), String> {
+    match Command::new(lmp).arg("-h").output() {
+        Ok(o) if o.status.success() => Ok(()),
+        Ok(o) => Err(format!("{} -h exited with {}", lmp.display(), o.status)),
+        Err(e) => Err(format!("{} not found ({e}); install LAMMPS (apt-get install lammps)", lmp.display())),
+    }
+}
+
+/// Runs the foreign proof: every case drawn from the seed, generated by LAMMPS, diagnosed blind.
+pub fn prove_foreign(cfg: &ForeignConfig, ctl: &Control) -> Result<ProveReport, DiagnoseError> {
+    let t0 = Instant::now();
+    if let Some(&bad) = cfg.only_cases.iter().find(|&&c| c == 0 || c > cfg.cases.len()) {
+        return Err(DiagnoseError::Input(format!(
+            "only_cases: case {bad} does not exist (allowed 1..={})",
+            cfg.cases.len()
+        )));
+    }
+    if cfg.normal_stresses_pa.len() < 2 {
+        return Err(DiagnoseError::Input(format!(
+            "normal_stresses_pa: {} given, at least 2 needed",
+            cfg.normal_stresses_pa.len()
+        )));
+    }
+    let mut rng = Pcg64::seed_from_u64(cfg.seed);
+    let kn = cfg.diagnose.scenario.model.material.contact.kn();
+    let mut labels = vec!["none".to_string()];
+    labels.extend(crate::Candidate::all().into_iter().map(|c| c.name().to_string()));
+    labels.push("rate".into());
+    let mut confusion = vec![vec![0; labels.len()]; labels.len()];
+    let (mut cases, mut diagnoses) = (Vec::new(), Vec::new());
+    for (k, &effect) in cfg.cases.iter().enumerate() {
+        // every draw is made for every case, so a case's recordings do not depend on only_cases
+        let truth = effect.draw(&mut rng);
+        let jit: f64 = rng.gen_range(1e-7f64.ln()..1e-5f64.ln()).exp();
+        let strides: Vec<usize> =
+            cfg.normal_stresses_pa.iter().map(|_| rng.gen_range(1..=cfg.max_stride.max(1))).collect();
+        let noise_seed: u64 = rng.gen();
+        if !cfg.only_cases.is_empty() && !cfg.only_cases.contains(&(k + 1)) {
+            continue;
+        }
+        let dir = cfg.work_dir.join(format!("case_{}", k + 1));
+        let mut vars =
+            vec![("JIT".to_string(), format!("{jit:.6e}")), ("SHEAR".to_string(), format!("{}", cfg.shear_m))];
+        if let (Some(name), Some(m)) = (effect.lammps_var(), truth) {
+            vars.push((name.to_string(), format!("{m:.6}")));
+        }
+        if effect == ForeignEffect::Adhesion {
+            let io = |e: std::io::Error| DiagnoseError::Input(format!("foreign proof, {}: {e}", dir.display()));
+            std::fs::create_dir_all(dir.join("lammps")).map_err(io)?;
+            let f0 = truth.unwrap_or(0.0);
+            std::fs::write(dir.join("lammps/adhesion.table"), adhesion_table(f0, kn, 0.006)).map_err(io)?;
+        }
+        ctl.report(k as f64 / cfg.cases.len() as f64, &format!("foreign case {} ({})", k + 1, effect.name()));
+        let inputs = generate_case(cfg, &dir, &vars, &strides, noise_seed)?;
+        let sub = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
+        let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
+        let row = score_case(k, effect, truth, &d);
+        let ri = labels.iter().position(|l| *l == row.truth).unwrap_or(0);
+        let ci = labels.iter().position(|l| *l == row.named).unwrap_or(0);
+        confusion[ri][ci] += 1;
+        cases.push(row);
+        diagnoses.push(d);
+    }
+    let n = cases.len().max(1) as f64;
+    let right = cases.iter().filter(|c| c.truth == c.named).count() as f64;
+    let in_set = cases.iter().filter(|c| c.consistent_set.contains(&c.truth)).count() as f64;
+    let set_size = cases.iter().map(|c| c.consistent_set.len()).sum::<usize>() as f64 / n;
+    Ok(ProveReport {
+        set_accuracy: [in_set / n, set_size],
+        accuracy: right / n,
+        cases,
+        labels,
+        confusion,
+        wall_s: t0.elapsed().as_secs_f64(),
+        diagnoses,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn instrument_recording_averages_blocks_and_keeps_the_rest_row() {
+        let mut rec = String::from("step,shear_disp_m,tau_upper_Pa,tau_lower_Pa,platen_dy_m,sigma_bottom_Pa,KE_J\n");
+        rec.push_str("0,0.0,100.0,0,0.0,1,0\n# Fix print output\n0,0,0,0,-0.03,0,0\n");
+        for i in 1..=9 {
+            rec.push_str(&format!("{i},{},{},0,{},1,0\n", i as f64 * 1e-5, 1000.0 * i as f64, i as f64 * 1e-6));
+        }
+        let mut rng = Pcg64::seed_from_u64(1);
+        let s = instrument_recording(&rec, 3, &mut rng).unwrap();
+        let lines: Vec<&str> = s.lines().collect();
+        // header, the rest row, 3 records of 3 (the stray LAMMPS row at u = 0 is dropped)
+        assert_eq!(lines.len(), 5, "{s}");
+        assert!(lines[1].starts_with("0.00,"), "{s}");
+        // the second record ends at u = 0.06 mm and averages τ over 4, 5, 6 kPa (1 % noise)
+        let f: Vec<f64> = lines[3].split(',').map(|x| x.parse().unwrap()).collect();
+        assert!((f[0] - 0.06).abs() < 0.011 && (f[1] - 5.0).abs() < 0.5, "{s}");
+    }
+
+    #[test]
+    fn adhesion_table_pulls_f0_in_contact_and_releases_over_f0_over_kn() {
+        let t = adhesion_table(8.0, 10.35e6, 0.006);
+        let rows: Vec<Vec<f64>> =
+            t.lines().skip(3).map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
+        assert_eq!(rows.len(), 100_001);
+        assert_eq!(rows[0][3], -8.0);
+        let last = rows.last().unwrap();
+        assert!((last[1] - (0.006 + 8.0 / 10.35e6)).abs() < 1e-12 && last[3].abs() < 1e-6, "{last:?}");
+        assert!(t.starts_with("ADH\nN 100001 RSQ 0.0055 "), "{}", &t[..40]);
+    }
+
+    #[test]
+    fn dump_to_packing_keeps_the_particles_only() {
+        let d = "ITEM: TIMESTEP\n0\nITEM: ATOMS id type x y radius\n1 1 0.003 0.003 0.003\n58 2 0.03 500.1 500\n";
+        assert_eq!(dump_to_packing(d).unwrap(), "id,x_m,y_m,radius_m\n1,0.003,0.003,0.003\n");
+        assert!(dump_to_packing("nothing").is_err());
+    }
+}
