@@ -148,7 +148,7 @@ fn wall(ws: rodbox_scenarios::wall::WallTestSpec, a: DiagnoseArgs) -> Result<()>
 /// Arguments of `rodbox prove`.
 #[derive(clap::Args)]
 pub struct ProveArgs {
-    /// Reduced proof (2 normal stresses, 2 mm, 3 cases; with `--foreign`: 2 stresses, 3 mm, 2 cases).
+    /// Reduced proof (2 normal stresses, 2 mm, 3 cases; with `--foreign`: 2 stresses, 3 mm, 1 null case).
     #[arg(long)]
     quick: bool,
     /// Output folder.

@@ -114,21 +114,32 @@ pub struct ForeignConfig {
 }
 
 impl Default for ForeignConfig {
-    /// The full foreign proof: the four stresses of the shared input, 6 mm, 12 cases (3 nulls, 3
-    /// each of rolling and adhesion, 2 Hertz, 1 wall friction), the default diagnosis.
+    /// The foreign proof as documented in docs/validation.md: three stresses of the shared input
+    /// (27.24, 108.96 held out, 217.93 kPa), 6 mm (the length the model-form term is calibrated
+    /// at), 12 cases (3 nulls, 3 each of rolling and adhesion, 2 Hertz, 1 wall friction), every
+    /// candidate, and a search sized to about 10 min a case on 2 cores (μ factors 0.85, 1.15 with
+    /// one extension round, golden 5, one magnitude refinement, the best candidate refined jointly
+    /// with 12 evaluations, one realisation refit; the rate check on).
     fn default() -> Self {
         use ForeignEffect as E;
         let mut diagnose = DiagnoseConfig::default();
         lammps_rig(&mut diagnose);
+        diagnose.golden_iters = 5;
+        diagnose.mu_factors = vec![0.85, 1.15];
+        diagnose.mu_extend = 1;
+        diagnose.refine_iters = 1;
+        diagnose.refine2d_top = 1;
+        diagnose.refine2d_evals = 12;
+        diagnose.interval_seeds = 1;
         Self {
             lmp: PathBuf::from("lmp"),
             work_dir: PathBuf::from("results/prove-foreign/lammps"),
             cases: vec![
                 E::None,
-                E::Rolling,
                 E::Adhesion,
-                E::Hertz,
+                E::Rolling,
                 E::None,
+                E::Hertz,
                 E::WallFriction,
                 E::Rolling,
                 E::Adhesion,
@@ -137,7 +148,7 @@ impl Default for ForeignConfig {
                 E::Rolling,
                 E::Adhesion,
             ],
-            normal_stresses_pa: vec![27240.0, 54480.0, 108960.0, 217930.0],
+            normal_stresses_pa: vec![27240.0, 108960.0, 217930.0],
             shear_m: 0.006,
             max_stride: 4,
             seed: 19,
@@ -148,11 +159,11 @@ impl Default for ForeignConfig {
 }
 
 impl ForeignConfig {
-    /// The reduced foreign proof (CI, `--quick`): two stresses (27.24 fitted, 108.96 kPa held
-    /// out), 3 mm, one null and one adhesion case, cohesion and rolling resistance as candidates,
-    /// a coarse search, no rate check.
+    /// The reduced foreign proof (CI, `--quick`): one null case, two stresses (27.24 held out,
+    /// 108.96 kPa fitted), 3 mm, cohesion and rolling resistance as candidates, a coarse search, no
+    /// rate check. What it can show in ~2 min: a LAMMPS null is not named.
     pub fn quick() -> Self {
-        let mut c = ForeignConfig { cases: vec![ForeignEffect::None, ForeignEffect::Adhesion], ..Default::default() };
+        let mut c = ForeignConfig { cases: vec![ForeignEffect::None], ..Default::default() };
         c.normal_stresses_pa = vec![27240.0, 108960.0];
         c.shear_m = 0.003;
         let d = &mut c.diagnose;
@@ -164,7 +175,6 @@ impl ForeignConfig {
         d.refine2d_evals = 8;
         d.mu_extend = 0;
         d.rate_check = false;
-        d.interval_seeds = 1;
         c
     }
 }

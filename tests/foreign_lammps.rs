@@ -1,0 +1,50 @@
+//! `rodbox prove --foreign lammps --quick`: a null recording made by LAMMPS (the shared
+//! direct-shear rig, a random packing jitter, instrument-like sampling and noise) is diagnosed
+//! blind and must not be named. This is the failure issue 19 reported (a LAMMPS null named
+//! `cohesion` after the base calibration moved μ from 0.382 to 0.532). Skipped, with a printed
+//! reason, when `lmp` is absent; about 2 minutes on 2 cores.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn have_lmp() -> bool {
+    let ok = Command::new("lmp").arg("-h").output().map(|o| o.status.success()).unwrap_or(false);
+    if !ok {
+        println!("SKIPPED: `lmp` (LAMMPS) is not on PATH; install it with `apt-get install -y lammps`");
+    }
+    ok
+}
+
+#[test]
+fn a_lammps_null_is_not_named_and_mu_stays_near_the_truth() {
+    if !have_lmp() {
+        return;
+    }
+    let out: PathBuf = std::env::temp_dir().join(format!("rodbox-foreign-lammps-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = Command::new(env!("CARGO_BIN_EXE_rodbox"))
+        .args(["prove", "--foreign", "lammps", "--quick", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    let js: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("prove.json")).unwrap()).unwrap();
+    let cases = js["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 1, "{js}");
+    assert_eq!(cases[0]["truth"], "none");
+    assert_eq!(cases[0]["named"], "none", "a LAMMPS null was named: {stdout}");
+    // the recordings the diagnosis read are kept, made by LAMMPS, with their packings
+    let dir = out.join("lammps/case_1");
+    for f in ["sigma_27240.csv", "settled_positions_sigma_27240.csv", "lammps/log_27240.txt"] {
+        assert!(dir.join(f).exists(), "{} missing", dir.join(f).display());
+    }
+    // the base calibration keeps the scenario's μ (0.3819) inside its interval
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("case_1/diagnosis.json")).unwrap()).unwrap();
+    let shift = &d["base_shift"][0];
+    assert_eq!(shift["name"], "mu", "{shift}");
+    assert_eq!(shift["scenario_within"], true, "μ left the truth out: {shift}");
+    let _ = std::fs::remove_dir_all(&out);
+}
