@@ -148,7 +148,8 @@ fn wall(ws: rodbox_scenarios::wall::WallTestSpec, a: DiagnoseArgs) -> Result<()>
 /// Arguments of `rodbox prove`.
 #[derive(clap::Args)]
 pub struct ProveArgs {
-    /// Reduced proof (2 normal stresses, 2 mm, 3 cases; with `--foreign`: 2 stresses, 3 mm, 1 null case).
+    /// Reduced proof (2 normal stresses, 2 mm, 3 cases; with `--foreign`: 2 stresses, 3 mm, case 1, a null,
+    /// unless `--case` names others).
     #[arg(long)]
     quick: bool,
     /// Output folder.
@@ -197,18 +198,97 @@ fn prove_foreign(a: ProveArgs) -> Result<()> {
     }
     let mut cfg =
         if a.quick { rodbox_diagnose::ForeignConfig::quick() } else { rodbox_diagnose::ForeignConfig::default() };
-    cfg.only_cases = a.cases;
-    cfg.lmp = a.lmp;
-    cfg.work_dir = a.out.join("lammps");
+    if !a.cases.is_empty() {
+        cfg.only_cases = a.cases;
+    }
     prepare_out(&a.out)?;
+    let mut code = LammpsRuns { lmp: a.lmp, dir: a.out.join("lammps") };
     let (ctl, pb) = progress_control(a.quiet, "prove --foreign lammps");
-    let rep = rodbox_diagnose::prove_foreign(&cfg, &ctl)?;
+    let rep = rodbox_diagnose::prove_foreign(&cfg, &mut code, &ctl)?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
     write_proof(&a.out, &rep)?;
     println!("{}{}", super::common::partial_mark(ctl.cancelled()), rep.to_markdown());
     Ok(())
+}
+
+/// The foreign proof's other code: `lmp` run in `DIR/case_<k>/lammps` (the input, the adhesion
+/// table, LAMMPS's records, dumps and logs), the instrument's recordings and packings kept in
+/// `DIR/case_<k>`.
+struct LammpsRuns {
+    lmp: PathBuf,
+    dir: PathBuf,
+}
+
+impl LammpsRuns {
+    fn case_dir(&self, case: &rodbox_diagnose::foreign::ForeignCase) -> PathBuf {
+        self.dir.join(format!("case_{}", case.case))
+    }
+}
+
+fn io_err(p: &Path, e: std::io::Error) -> rodbox_diagnose::DiagnoseError {
+    rodbox_diagnose::DiagnoseError::Input(format!("foreign proof, {}: {e}", p.display()))
+}
+
+impl rodbox_diagnose::foreign::ForeignCode for LammpsRuns {
+    fn run(
+        &mut self,
+        case: &rodbox_diagnose::foreign::ForeignCase,
+        stresses_pa: &[f64],
+    ) -> Result<Vec<(String, String)>, rodbox_diagnose::DiagnoseError> {
+        use rayon::prelude::*;
+        use rodbox_diagnose::foreign::{lammps_args, lammps_outputs, DIRECT_SHEAR_IN};
+        let dir = self.case_dir(case).join("lammps");
+        std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
+        let input = dir.join("direct-shear.in");
+        std::fs::write(&input, DIRECT_SHEAR_IN).map_err(|e| io_err(&input, e))?;
+        if let Some(t) = &case.adhesion_table {
+            let p = dir.join("adhesion.table");
+            std::fs::write(&p, t).map_err(|e| io_err(&p, e))?;
+        }
+        stresses_pa
+            .par_iter()
+            .map(|&sg| {
+                let out =
+                    std::process::Command::new(&self.lmp).current_dir(&dir).args(lammps_args(sg, &case.vars)).output();
+                let out = out.map_err(|e| {
+                    rodbox_diagnose::DiagnoseError::Input(format!(
+                        "foreign proof: cannot run {}: {e}",
+                        self.lmp.display()
+                    ))
+                })?;
+                if !out.status.success() {
+                    let tail: Vec<String> =
+                        String::from_utf8_lossy(&out.stdout).lines().rev().take(5).map(String::from).collect();
+                    return Err(rodbox_diagnose::DiagnoseError::Input(format!(
+                        "LAMMPS failed at SIG = {sg:.0} Pa in {}: {}",
+                        dir.display(),
+                        tail.join(" | ")
+                    )));
+                }
+                let (rec, dump) = lammps_outputs(sg);
+                let rd = |n: &str| std::fs::read_to_string(dir.join(n)).map_err(|e| io_err(&dir.join(n), e));
+                Ok((rd(&rec)?, rd(&dump)?))
+            })
+            .collect()
+    }
+
+    fn keep(
+        &mut self,
+        case: &rodbox_diagnose::foreign::ForeignCase,
+        made: &[rodbox_diagnose::foreign::MadeRecording],
+    ) -> Result<(), rodbox_diagnose::DiagnoseError> {
+        let dir = self.case_dir(case);
+        for m in made {
+            for (p, text) in
+                [(dir.join(&m.name), &m.recording), (dir.join(format!("settled_positions_{}", m.name)), &m.packing)]
+            {
+                std::fs::write(&p, text).map_err(|e| io_err(&p, e))?;
+            }
+        }
+        Ok(())
+    }
 }
 
 fn write_proof(out: &Path, rep: &rodbox_diagnose::ProveReport) -> Result<()> {

@@ -21,17 +21,20 @@
 //! laws are not identical (LAMMPS keeps a linear tangential spring under Hertz where rodbox scales
 //! ks Mindlin-like; its adhesion ramps over F0/kn beyond contact), which is the point: the proof
 //! measures the diagnosis on another code's physics.
+//!
+//! The library draws the cases ([`plan_cases`]), makes the instrument's recordings from the
+//! other code's output ([`make_recordings`]), diagnoses and scores them; running LAMMPS and
+//! keeping its files is the caller's ([`ForeignCode`]; the binary's `rodbox prove --foreign`).
 
 use crate::diagnose::{diagnose, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis};
 use crate::prove::{add_noise, ProveCase, ProveReport};
 use crate::recording::parse_recording;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
-use rayon::prelude::*;
 use rodbox_contact::{CoulombCap, DampingSpec};
 use rodbox_scenarios::Control;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
@@ -93,10 +96,6 @@ impl ForeignEffect {
 /// Settings of the foreign proof.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ForeignConfig {
-    /// The LAMMPS executable (default `lmp`).
-    pub lmp: PathBuf,
-    /// Where the LAMMPS runs and the recording folders are written (one `case_<k>` each).
-    pub work_dir: PathBuf,
     /// The cases, in order.
     pub cases: Vec<ForeignEffect>,
     /// Normal stresses (Pa).
@@ -132,8 +131,6 @@ impl Default for ForeignConfig {
         diagnose.refine2d_evals = 12;
         diagnose.interval_seeds = 1;
         Self {
-            lmp: PathBuf::from("lmp"),
-            work_dir: PathBuf::from("results/prove-foreign/lammps"),
             cases: vec![
                 E::None,
                 E::Adhesion,
@@ -159,11 +156,12 @@ impl Default for ForeignConfig {
 }
 
 impl ForeignConfig {
-    /// The reduced foreign proof (CI, `--quick`): one null case, two stresses (27.24 held out,
-    /// 108.96 kPa fitted), 3 mm, cohesion and rolling resistance as candidates, a coarse search, no
-    /// rate check. What it can show in ~2 min: a LAMMPS null is not named.
+    /// The reduced foreign proof (CI, `--quick`): the full proof's cases with case 1 (a null) the
+    /// one diagnosed unless `only_cases` is set otherwise, two stresses (27.24 held out, 108.96 kPa
+    /// fitted), 3 mm, cohesion and rolling resistance as candidates, a coarse search, no rate
+    /// check. What it can show in ~2 min: a LAMMPS null is not named.
     pub fn quick() -> Self {
-        let mut c = ForeignConfig { cases: vec![ForeignEffect::None], ..Default::default() };
+        let mut c = ForeignConfig { only_cases: vec![1], ..Default::default() };
         c.normal_stresses_pa = vec![27240.0, 108960.0];
         c.shear_m = 0.003;
         let d = &mut c.diagnose;
@@ -216,33 +214,26 @@ pub fn adhesion_table(f0: f64, kn: f64, d: f64) -> String {
     s
 }
 
-/// Runs LAMMPS for one normal stress in `dir` with the extra `-var` pairs; returns `rec_SIG.csv`
-/// and `settled_SIG.dump` as text.
-pub fn run_lammps(
-    lmp: &Path,
-    dir: &Path,
-    sigma_pa: f64,
-    vars: &[(String, String)],
-) -> Result<(String, String), DiagnoseError> {
-    let io = |e: std::io::Error| DiagnoseError::Input(format!("foreign proof, {}: {e}", dir.display()));
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let input = dir.join("direct-shear.in");
-    std::fs::write(&input, DIRECT_SHEAR_IN).map_err(io)?;
+/// The command-line arguments of one LAMMPS run at `sigma_pa` with the case's `-var` pairs, for
+/// `lmp` started in a folder holding [`DIRECT_SHEAR_IN`] as `direct-shear.in` (and
+/// `adhesion.table` for an adhesion case): it writes `rec_SIG.csv`, `settled_SIG.dump` and
+/// `log_SIG.txt` there ([`lammps_outputs`]).
+pub fn lammps_args(sigma_pa: f64, vars: &[(String, String)]) -> Vec<String> {
     let sig = format!("{sigma_pa:.0}");
-    let mut cmd = Command::new(lmp);
-    cmd.current_dir(dir).args(["-in", "direct-shear.in", "-var", "SIG", &sig, "-var", "OUT", ".", "-log"]);
-    cmd.arg(format!("log_{sig}.txt"));
+    let mut a: Vec<String> = ["-in", "direct-shear.in", "-var", "SIG", &sig, "-var", "OUT", ".", "-log"]
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
+    a.push(format!("log_{sig}.txt"));
     for (k, v) in vars {
-        cmd.args(["-var", k, v]);
+        a.extend([String::from("-var"), k.clone(), v.clone()]);
     }
-    let out =
-        cmd.output().map_err(|e| DiagnoseError::Input(format!("foreign proof: cannot run {}: {e}", lmp.display())))?;
-    if !out.status.success() {
-        let tail: String = String::from_utf8_lossy(&out.stdout).lines().rev().take(5).collect::<Vec<_>>().join(" | ");
-        return Err(DiagnoseError::Input(format!("LAMMPS failed at SIG = {sig} Pa in {}: {tail}", dir.display())));
-    }
-    let rd = |n: String| std::fs::read_to_string(dir.join(&n)).map_err(io);
-    Ok((rd(format!("rec_{sig}.csv"))?, rd(format!("settled_{sig}.dump"))?))
+    a
+}
+
+/// The record and settled-dump file names of the LAMMPS run at `sigma_pa` ([`lammps_args`]).
+pub fn lammps_outputs(sigma_pa: f64) -> (String, String) {
+    (format!("rec_{sigma_pa:.0}.csv"), format!("settled_{sigma_pa:.0}.dump"))
 }
 
 /// The instrument's recording of a LAMMPS `rec_SIG.csv`: the rest row, then one record per
@@ -298,34 +289,118 @@ pub fn dump_to_packing(dump: &str) -> Result<String, DiagnoseError> {
     Ok(s)
 }
 
-/// One case: the LAMMPS runs at every stress (in parallel), the recording folder `dir`, and the
-/// diagnosis inputs.
-fn generate_case(
+/// One recording as the instrument made it from a LAMMPS run: its file name
+/// (`sigma_<Pa>.csv`), its CSV text and the settled positions as a packing CSV.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MadeRecording {
+    /// `sigma_<Pa>.csv` (the packing is `settled_positions_<name>`).
+    pub name: String,
+    /// The recording (CSV text, as [`instrument_recording`] makes it).
+    pub recording: String,
+    /// The settled particles (CSV text, as [`dump_to_packing`] makes it).
+    pub packing: String,
+}
+
+/// The instrument's recordings of one case from its LAMMPS runs (`(rec_SIG.csv, settled_SIG.dump)`
+/// per stress, in the order of `cfg.normal_stresses_pa`), and the diagnosis inputs read from them.
+pub fn make_recordings(
     cfg: &ForeignConfig,
-    dir: &Path,
-    vars: &[(String, String)],
-    strides: &[usize],
-    noise_seed: u64,
-) -> Result<Vec<CaseInput>, DiagnoseError> {
-    let runs: Vec<(String, String)> = cfg
-        .normal_stresses_pa
-        .par_iter()
-        .map(|&sg| run_lammps(&cfg.lmp, &dir.join("lammps"), sg, vars))
-        .collect::<Result<_, _>>()?;
-    let mut rng = Pcg64::seed_from_u64(noise_seed);
-    let mut inputs = Vec::new();
-    for ((rec, dump), (&sg, &stride)) in runs.iter().zip(cfg.normal_stresses_pa.iter().zip(strides)) {
+    case: &ForeignCase,
+    runs: &[(String, String)],
+) -> Result<(Vec<MadeRecording>, Vec<CaseInput>), DiagnoseError> {
+    if runs.len() != cfg.normal_stresses_pa.len() {
+        return Err(DiagnoseError::Input(format!(
+            "foreign case {}: {} LAMMPS runs for {} stresses",
+            case.case,
+            runs.len(),
+            cfg.normal_stresses_pa.len()
+        )));
+    }
+    let mut rng = Pcg64::seed_from_u64(case.noise_seed);
+    let (mut made, mut inputs) = (Vec::new(), Vec::new());
+    for ((rec, dump), (&sg, &stride)) in runs.iter().zip(cfg.normal_stresses_pa.iter().zip(&case.strides)) {
         let name = format!("sigma_{sg:.0}.csv");
         let text = instrument_recording(rec, stride, &mut rng)?;
         let pack = dump_to_packing(dump)?;
-        let io = |e: std::io::Error| DiagnoseError::Input(format!("foreign proof, {}: {e}", dir.display()));
-        std::fs::write(dir.join(&name), &text).map_err(io)?;
-        std::fs::write(dir.join(format!("settled_positions_{name}")), &pack).map_err(io)?;
         let recording = parse_recording(&text, &name, None, &[]).map_err(|e| DiagnoseError::Input(e.to_string()))?;
         let packing = rodbox_packing::parse_csv(&pack).map_err(|e| DiagnoseError::Input(format!("{name}: {e}")))?;
         inputs.push(CaseInput { recording, packing: Some(packing) });
+        made.push(MadeRecording { name, recording: text, packing: pack });
     }
-    Ok(inputs)
+    Ok((made, inputs))
+}
+
+/// One case of the foreign proof as drawn from the seed: what LAMMPS is to run and how the
+/// instrument records it.
+#[derive(Debug, Clone)]
+pub struct ForeignCase {
+    /// Case number (from 1).
+    pub case: usize,
+    /// What it conceals.
+    pub effect: ForeignEffect,
+    /// The concealed magnitude (None for a null).
+    pub truth: Option<f64>,
+    /// The `-var` pairs of its LAMMPS runs (jitter, shear length, the effect's variable).
+    pub vars: Vec<(String, String)>,
+    /// The `pair_style table` file `adhesion.table` of an adhesion case ([`adhesion_table`]).
+    pub adhesion_table: Option<String>,
+    /// Record stride of the instrument at each stress.
+    pub strides: Vec<usize>,
+    /// Seed of the recording noise.
+    pub noise_seed: u64,
+}
+
+/// Draws every case of `cfg` from its seed (every draw is made for every case, so a case's
+/// recordings do not depend on `only_cases`) and returns those to diagnose.
+pub fn plan_cases(cfg: &ForeignConfig) -> Result<Vec<ForeignCase>, DiagnoseError> {
+    if let Some(&bad) = cfg.only_cases.iter().find(|&&c| c == 0 || c > cfg.cases.len()) {
+        return Err(DiagnoseError::Input(format!(
+            "only_cases: case {bad} does not exist (allowed 1..={})",
+            cfg.cases.len()
+        )));
+    }
+    if cfg.normal_stresses_pa.len() < 2 {
+        return Err(DiagnoseError::Input(format!(
+            "normal_stresses_pa: {} given, at least 2 needed",
+            cfg.normal_stresses_pa.len()
+        )));
+    }
+    let kn = cfg.diagnose.scenario.model.material.contact.kn();
+    let mut rng = Pcg64::seed_from_u64(cfg.seed);
+    let mut out = Vec::new();
+    for (k, &effect) in cfg.cases.iter().enumerate() {
+        let truth = effect.draw(&mut rng);
+        let jit: f64 = rng.gen_range(1e-7f64.ln()..1e-5f64.ln()).exp();
+        let strides: Vec<usize> =
+            cfg.normal_stresses_pa.iter().map(|_| rng.gen_range(1..=cfg.max_stride.max(1))).collect();
+        let noise_seed: u64 = rng.gen();
+        if !cfg.only_cases.is_empty() && !cfg.only_cases.contains(&(k + 1)) {
+            continue;
+        }
+        let mut vars =
+            vec![("JIT".to_string(), format!("{jit:.6e}")), ("SHEAR".to_string(), format!("{}", cfg.shear_m))];
+        if let (Some(name), Some(m)) = (effect.lammps_var(), truth) {
+            vars.push((name.to_string(), format!("{m:.6}")));
+        }
+        let adhesion_table =
+            (effect == ForeignEffect::Adhesion).then(|| adhesion_table(truth.unwrap_or(0.0), kn, 0.006));
+        out.push(ForeignCase { case: k + 1, effect, truth, vars, adhesion_table, strides, noise_seed });
+    }
+    Ok(out)
+}
+
+/// The other code of the foreign proof, as the caller runs it (the binary: `lmp` in a folder per
+/// case, the recordings written beside it); the library neither starts processes for it nor
+/// writes files.
+pub trait ForeignCode {
+    /// Runs `case` at each of `stresses_pa`; returns `(rec_SIG.csv, settled_SIG.dump)` as text,
+    /// one per stress in that order.
+    fn run(&mut self, case: &ForeignCase, stresses_pa: &[f64]) -> Result<Vec<(String, String)>, DiagnoseError>;
+    /// Receives the recordings made from those runs before they are diagnosed (to keep them);
+    /// does nothing by default.
+    fn keep(&mut self, _case: &ForeignCase, _made: &[MadeRecording]) -> Result<(), DiagnoseError> {
+        Ok(())
+    }
 }
 
 /// The row of the proof's table for one diagnosed case.
@@ -364,55 +439,28 @@ pub fn lammps_available(lmp: &Path) -> Result<(), String> {
     }
 }
 
-/// Runs the foreign proof: every case drawn from the seed, generated by LAMMPS, diagnosed blind.
-pub fn prove_foreign(cfg: &ForeignConfig, ctl: &Control) -> Result<ProveReport, DiagnoseError> {
+/// Runs the foreign proof: every case drawn from the seed ([`plan_cases`]), run by `code`, recorded
+/// by the instrument ([`make_recordings`]), diagnosed blind.
+pub fn prove_foreign(
+    cfg: &ForeignConfig,
+    code: &mut dyn ForeignCode,
+    ctl: &Control,
+) -> Result<ProveReport, DiagnoseError> {
     let t0 = Instant::now();
-    if let Some(&bad) = cfg.only_cases.iter().find(|&&c| c == 0 || c > cfg.cases.len()) {
-        return Err(DiagnoseError::Input(format!(
-            "only_cases: case {bad} does not exist (allowed 1..={})",
-            cfg.cases.len()
-        )));
-    }
-    if cfg.normal_stresses_pa.len() < 2 {
-        return Err(DiagnoseError::Input(format!(
-            "normal_stresses_pa: {} given, at least 2 needed",
-            cfg.normal_stresses_pa.len()
-        )));
-    }
-    let mut rng = Pcg64::seed_from_u64(cfg.seed);
-    let kn = cfg.diagnose.scenario.model.material.contact.kn();
+    let plan = plan_cases(cfg)?;
     let mut labels = vec!["none".to_string()];
     labels.extend(crate::Candidate::all().into_iter().map(|c| c.name().to_string()));
     labels.push("rate".into());
     let mut confusion = vec![vec![0; labels.len()]; labels.len()];
     let (mut cases, mut diagnoses) = (Vec::new(), Vec::new());
-    for (k, &effect) in cfg.cases.iter().enumerate() {
-        // every draw is made for every case, so a case's recordings do not depend on only_cases
-        let truth = effect.draw(&mut rng);
-        let jit: f64 = rng.gen_range(1e-7f64.ln()..1e-5f64.ln()).exp();
-        let strides: Vec<usize> =
-            cfg.normal_stresses_pa.iter().map(|_| rng.gen_range(1..=cfg.max_stride.max(1))).collect();
-        let noise_seed: u64 = rng.gen();
-        if !cfg.only_cases.is_empty() && !cfg.only_cases.contains(&(k + 1)) {
-            continue;
-        }
-        let dir = cfg.work_dir.join(format!("case_{}", k + 1));
-        let mut vars =
-            vec![("JIT".to_string(), format!("{jit:.6e}")), ("SHEAR".to_string(), format!("{}", cfg.shear_m))];
-        if let (Some(name), Some(m)) = (effect.lammps_var(), truth) {
-            vars.push((name.to_string(), format!("{m:.6}")));
-        }
-        if effect == ForeignEffect::Adhesion {
-            let io = |e: std::io::Error| DiagnoseError::Input(format!("foreign proof, {}: {e}", dir.display()));
-            std::fs::create_dir_all(dir.join("lammps")).map_err(io)?;
-            let f0 = truth.unwrap_or(0.0);
-            std::fs::write(dir.join("lammps/adhesion.table"), adhesion_table(f0, kn, 0.006)).map_err(io)?;
-        }
-        ctl.report(k as f64 / cfg.cases.len() as f64, &format!("foreign case {} ({})", k + 1, effect.name()));
-        let inputs = generate_case(cfg, &dir, &vars, &strides, noise_seed)?;
+    for (i, case) in plan.iter().enumerate() {
+        ctl.report(i as f64 / plan.len() as f64, &format!("foreign case {} ({})", case.case, case.effect.name()));
+        let runs = code.run(case, &cfg.normal_stresses_pa)?;
+        let (made, inputs) = make_recordings(cfg, case, &runs)?;
+        code.keep(case, &made)?;
         let sub = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
         let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
-        let row = score_case(k, effect, truth, &d);
+        let row = score_case(case.case - 1, case.effect, case.truth, &d);
         let ri = labels.iter().position(|l| *l == row.truth).unwrap_or(0);
         let ci = labels.iter().position(|l| *l == row.named).unwrap_or(0);
         confusion[ri][ci] += 1;
@@ -466,6 +514,33 @@ mod tests {
         let last = rows.last().unwrap();
         assert!((last[1] - (0.006 + 8.0 / 10.35e6)).abs() < 1e-12 && last[3].abs() < 1e-6, "{last:?}");
         assert!(t.starts_with("ADH\nN 100001 RSQ 0.0055 "), "{}", &t[..40]);
+    }
+
+    #[test]
+    fn plan_cases_draws_every_case_whatever_is_selected() {
+        let all = plan_cases(&ForeignConfig::default()).unwrap();
+        assert_eq!(all.len(), 12);
+        let only = plan_cases(&ForeignConfig { only_cases: vec![2, 5], ..Default::default() }).unwrap();
+        assert_eq!(only.iter().map(|c| c.case).collect::<Vec<_>>(), vec![2, 5]);
+        assert_eq!((only[0].truth, &only[0].vars, only[0].noise_seed), (all[1].truth, &all[1].vars, all[1].noise_seed));
+        // the effect's variable is passed; only adhesion has a table
+        assert_eq!(all[1].effect, ForeignEffect::Adhesion);
+        assert!(all[1].vars.iter().any(|(k, _)| k == "COH") && all[1].adhesion_table.is_some());
+        assert!(all[0].vars.len() == 2 && all[0].adhesion_table.is_none() && all[0].truth.is_none());
+        // the quick proof diagnoses case 1 of the same draws (a null), at its own 2 stresses
+        let q = plan_cases(&ForeignConfig::quick()).unwrap();
+        assert_eq!((q.len(), q[0].effect, q[0].strides.len()), (1, ForeignEffect::None, 2));
+        let bad = ForeignConfig { only_cases: vec![13], ..Default::default() };
+        assert!(plan_cases(&bad).unwrap_err().to_string().contains("case 13"));
+    }
+
+    #[test]
+    fn lammps_args_name_the_stress_log_and_variables() {
+        let a = lammps_args(27240.0, &[("JIT".into(), "1e-6".into())]);
+        let want = ["-in", "direct-shear.in", "-var", "SIG", "27240", "-var", "OUT", ".", "-log", "log_27240.txt"];
+        assert_eq!(&a[..10], &want.map(String::from));
+        assert_eq!(&a[10..], &["-var", "JIT", "1e-6"].map(String::from));
+        assert_eq!(lammps_outputs(27240.0), ("rec_27240.csv".to_string(), "settled_27240.dump".to_string()));
     }
 
     #[test]
