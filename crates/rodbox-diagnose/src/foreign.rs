@@ -1,7 +1,7 @@
 //! The foreign proof (`rodbox prove --foreign lammps`): recordings made by another code, with one
 //! effect concealed or none, diagnosed blind.
 //!
-//! Why: the own-data proof ([`crate::prove`]) generates its recordings with rodbox, so it cannot
+//! Why: the own-data proof ([`crate::prove()`]) generates its recordings with rodbox, so it cannot
 //! show that the diagnosis names no physics where only the code differs (issue 19: a LAMMPS null
 //! was named `cohesion`). Here LAMMPS makes the recordings from `benches/peer/foreign/direct-shear.in`
 //! (a copy of the shared `direct-shear.in` with the concealed effects that `pair granular` and its
