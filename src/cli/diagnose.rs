@@ -31,6 +31,11 @@ pub struct DiagnoseArgs {
     /// Wall test: the branch of each --recording, in order (active|passive; none: inferred).
     #[arg(long)]
     branch: Vec<rodbox_diagnose::WallBranch>,
+    /// The recordings were made by another code (or a rig model other than rodbox's): add the
+    /// per-feature model-form sd calibrated on other codes' null recordings (direct shear; see
+    /// docs/diagnosis.md, "Model-form spread").
+    #[arg(long)]
+    other_code: bool,
     /// Averaging window of every record (mm of displacement; default: each record's spacing).
     #[arg(long)]
     window_mm: Option<f64>,
@@ -60,8 +65,8 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
         }
         ScenarioSpec::RetainingWall(ws) => {
             anyhow::ensure!(
-                a.packing.is_empty() && a.normal_stress_kpa.is_none() && !a.fit_stiffness,
-                "--packing, --normal-stress-kpa and --fit-stiffness apply to direct shear recordings, not to the wall test"
+                a.packing.is_empty() && a.normal_stress_kpa.is_none() && !a.fit_stiffness && !a.other_code,
+                "--packing, --normal-stress-kpa, --fit-stiffness and --other-code apply to direct shear recordings, not to the wall test"
             );
             prepare_out(&a.out)?;
             wall(ws, a)
@@ -84,6 +89,7 @@ fn direct_shear(ds: rodbox_scenarios::direct_shear::DirectShearSpec, a: Diagnose
         scenario: ds,
         stiffness_evals: if a.fit_stiffness { 16 } else { 0 },
         window_mm: a.window_mm,
+        model_form: if a.other_code { rodbox_diagnose::model_form::MODEL_FORM } else { [0.0; rodbox_diagnose::NF] },
         ..Default::default()
     };
     let packs: Vec<Option<PathBuf>> =

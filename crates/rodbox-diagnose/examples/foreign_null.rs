@@ -33,6 +33,7 @@ fn main() {
     let mode = args.get(3).map(String::as_str).unwrap_or("full");
     let mut cfg = DiagnoseConfig::default();
     lammps_rig(&mut cfg);
+    cfg.model_form = rodbox_diagnose::model_form::MODEL_FORM;
     let mu = cfg.scenario.model.material.contact.mu();
     if let Some(n) = env("SCATTER_SEEDS") {
         cfg.scatter_seeds = n;

@@ -3,6 +3,7 @@
 use crate::features::{
     feature_sd, features, mean_var, quantum, Features, Instrument, FEATURE_NAMES, FEATURE_UNITS, NF,
 };
+#[cfg(doc)]
 use crate::model_form::MODEL_FORM;
 use crate::recording::Recording;
 use rand::{Rng, SeedableRng};
@@ -286,9 +287,12 @@ pub struct DiagnoseConfig {
     /// `model_form` is used.
     pub model_tolerance: f64,
     /// Relative model-form sd of each feature (order of [`FEATURE_NAMES`]): how far two codes of
-    /// the same model disagree, calibrated on other codes' null recordings (default
-    /// [`MODEL_FORM`], see [`crate::model_form`]).
-    #[serde(default = "model_form_default")]
+    /// the same model disagree. Default none (zeros: the general `model_tolerance` only), for
+    /// recordings of rodbox's own model; [`MODEL_FORM`] (calibrated on other codes' null
+    /// recordings, see [`crate::model_form`]) for recordings made by another code: the foreign
+    /// proof sets it, `rodbox diagnose --other-code` too. Not the default because it costs the
+    /// own-data proof's weak post-peak effects (its rolling case μ_r 0.068 is named `none` with it).
+    #[serde(default)]
     pub model_form: [f64; NF],
     /// Whether to rerun the base model at half the shear speed (default true).
     pub rate_check: bool,
@@ -331,7 +335,7 @@ impl Default for DiagnoseConfig {
             interval_delta_chi2: 4.0,
             interval_seeds: 2,
             model_tolerance: 0.02,
-            model_form: MODEL_FORM,
+            model_form: [0.0; NF],
             rate_check: true,
             seed: 1,
             dt_safety: None,
@@ -343,10 +347,6 @@ impl Default for DiagnoseConfig {
 
 fn two() -> usize {
     2
-}
-
-fn model_form_default() -> [f64; NF] {
-    MODEL_FORM
 }
 
 fn twenty_four() -> usize {

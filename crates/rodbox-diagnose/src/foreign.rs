@@ -116,13 +116,15 @@ impl Default for ForeignConfig {
     /// The foreign proof as documented in docs/validation.md: three stresses of the shared input
     /// (27.24, 108.96 held out, 217.93 kPa), 6 mm (the length the model-form term is calibrated
     /// at), 12 cases (3 nulls, 3 each of rolling and adhesion, 2 Hertz, 1 wall friction), every
-    /// candidate, and a search sized to about 10 min a case on 2 cores (μ factors 0.85, 1.15 with
+    /// candidate, the model-form sd of other codes ([`crate::model_form::MODEL_FORM`]), and a
+    /// search sized to about 10 min a case on 2 cores (μ factors 0.85, 1.15 with
     /// one extension round, golden 5, one magnitude refinement, the best candidate refined jointly
     /// with 12 evaluations, one realisation refit; the rate check on).
     fn default() -> Self {
         use ForeignEffect as E;
         let mut diagnose = DiagnoseConfig::default();
         lammps_rig(&mut diagnose);
+        diagnose.model_form = crate::model_form::MODEL_FORM;
         diagnose.golden_iters = 5;
         diagnose.mu_factors = vec![0.85, 1.15];
         diagnose.mu_extend = 1;
