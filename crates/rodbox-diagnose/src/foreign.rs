@@ -1,0 +1,554 @@
+//! The foreign proof (`rodbox prove --foreign lammps`): recordings made by another code, with one
+//! effect concealed or none, diagnosed blind.
+//!
+//! Why: the own-data proof ([`crate::prove()`]) generates its recordings with rodbox, so it cannot
+//! show that the diagnosis names no physics where only the code differs (issue 19: a LAMMPS null
+//! was named `cohesion`). Here LAMMPS makes the recordings from `benches/peer/foreign/direct-shear.in`
+//! (a copy of the shared `direct-shear.in` with the concealed effects that `pair granular` and its
+//! walls provide, each off by default): nulls (replicates by `-var JIT`, a random packing jitter),
+//! rolling resistance (`rolling sds`), a Hertz normal law, friction of the box walls and the platen,
+//! and a constant adhesive pull (a `pair_style table` overlay, as `ds-lammps-example` was made). The
+//! magnitudes are drawn from a seed inside the candidates' plausible ranges; each recording is then
+//! made instrument-like: a record every `stride` LAMMPS records (stride drawn in 1..=`max_stride`),
+//! each the mean of the records in its interval (an averaging load cell), then the noise and
+//! quantisation of [`crate::prove::add_noise`] (1 % of the causal 5-record amplitude, 0.01 mm,
+//! 0.3 kPa). The diagnosis gets the recordings, the settled positions as packings and the scenario
+//! written from the test description ([`lammps_rig`]), nothing else.
+//!
+//! The truth's magnitude is given in the candidate's parameter (rolling: LAMMPS μ_roll, the same
+//! torque cap μ·R_eff·F_n as rodbox's μ_r; Hertz: F_ref, the force at which the secant stiffness is
+//! kn; walls: μ of the walls and the platen; adhesion: the pull F0 per contact, rodbox's f0). The
+//! laws are not identical (LAMMPS keeps a linear tangential spring under Hertz where rodbox scales
+//! ks Mindlin-like; its adhesion ramps over F0/kn beyond contact), which is the point: the proof
+//! measures the diagnosis on another code's physics.
+//!
+//! The library draws the cases ([`plan_cases`]), makes the instrument's recordings from the
+//! other code's output ([`make_recordings`]), diagnoses and scores them; running LAMMPS and
+//! keeping its files is the caller's ([`ForeignCode`]; the binary's `rodbox prove --foreign`).
+
+use crate::diagnose::{diagnose, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis};
+use crate::prove::{add_noise, ProveCase, ProveReport};
+use crate::recording::parse_recording;
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+use rodbox_contact::{CoulombCap, DampingSpec};
+use rodbox_scenarios::Control;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+/// The LAMMPS input of the foreign proof (`benches/peer/foreign/direct-shear.in`).
+pub const DIRECT_SHEAR_IN: &str = include_str!("../../../benches/peer/foreign/direct-shear.in");
+
+/// What a foreign case conceals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum ForeignEffect {
+    /// The null model (a replicate: its own packing jitter).
+    None,
+    /// `rolling sds` with μ_roll drawn in [0.05, 0.3].
+    Rolling,
+    /// Hertz normal law, F_ref drawn log-uniformly in [10, 100] N.
+    Hertz,
+    /// Friction of the box walls and the platen, μ drawn in [0.1, 0.5].
+    WallFriction,
+    /// Constant adhesive pull F0 drawn in [3, 10] N.
+    Adhesion,
+}
+
+impl ForeignEffect {
+    /// The name the diagnosis should give.
+    pub fn name(self) -> &'static str {
+        match self {
+            ForeignEffect::None => "none",
+            ForeignEffect::Rolling => "rolling_resistance",
+            ForeignEffect::Hertz => "hertz_contact",
+            ForeignEffect::WallFriction => "wall_friction",
+            ForeignEffect::Adhesion => "cohesion",
+        }
+    }
+
+    /// Draws the magnitude (None for the null).
+    pub fn draw(self, rng: &mut Pcg64) -> Option<f64> {
+        match self {
+            ForeignEffect::None => None,
+            ForeignEffect::Rolling => Some(rng.gen_range(0.05..0.3)),
+            ForeignEffect::Hertz => Some(rng.gen_range(10f64.ln()..100f64.ln()).exp()),
+            ForeignEffect::WallFriction => Some(rng.gen_range(0.1..0.5)),
+            ForeignEffect::Adhesion => Some(rng.gen_range(3.0..10.0)),
+        }
+    }
+
+    /// The LAMMPS variable that sets it (`-var NAME value`).
+    pub fn lammps_var(self) -> Option<&'static str> {
+        match self {
+            ForeignEffect::None => None,
+            ForeignEffect::Rolling => Some("ROLL"),
+            ForeignEffect::Hertz => Some("HERTZ"),
+            ForeignEffect::WallFriction => Some("MUW"),
+            ForeignEffect::Adhesion => Some("COH"),
+        }
+    }
+}
+
+/// Settings of the foreign proof.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ForeignConfig {
+    /// The cases, in order.
+    pub cases: Vec<ForeignEffect>,
+    /// Normal stresses (Pa).
+    pub normal_stresses_pa: Vec<f64>,
+    /// Shear displacement of the runs (m).
+    pub shear_m: f64,
+    /// Largest record stride of the instrument (1: every LAMMPS record, 1e-5 m).
+    pub max_stride: usize,
+    /// Seed of the draws (magnitudes, jitters, strides, noise).
+    pub seed: u64,
+    /// The diagnosis (its scenario is the LAMMPS rig, [`lammps_rig`]).
+    pub diagnose: DiagnoseConfig,
+    /// Diagnose only these cases (from 1; empty = all); the others are drawn, not run.
+    pub only_cases: Vec<usize>,
+}
+
+impl Default for ForeignConfig {
+    /// The foreign proof as documented in docs/validation.md: three stresses of the shared input
+    /// (27.24, 108.96 held out, 217.93 kPa), 6 mm (the length the model-form term is calibrated
+    /// at), 12 cases (3 nulls, 3 each of rolling and adhesion, 2 Hertz, 1 wall friction), every
+    /// candidate, the model-form sd of other codes ([`crate::model_form::MODEL_FORM`]), and a
+    /// search sized to about 10 min a case on 2 cores (μ factors 0.85, 1.15 with
+    /// one extension round, golden 5, one magnitude refinement, the best candidate refined jointly
+    /// with 12 evaluations, one realisation refit; the rate check on).
+    fn default() -> Self {
+        use ForeignEffect as E;
+        let mut diagnose = DiagnoseConfig::default();
+        lammps_rig(&mut diagnose);
+        diagnose.model_form = crate::model_form::MODEL_FORM;
+        diagnose.golden_iters = 5;
+        diagnose.mu_factors = vec![0.85, 1.15];
+        diagnose.mu_extend = 1;
+        diagnose.refine_iters = 1;
+        diagnose.refine2d_top = 1;
+        diagnose.refine2d_evals = 12;
+        diagnose.interval_seeds = 1;
+        Self {
+            cases: vec![
+                E::None,
+                E::Adhesion,
+                E::Rolling,
+                E::None,
+                E::Hertz,
+                E::WallFriction,
+                E::Rolling,
+                E::Adhesion,
+                E::None,
+                E::Hertz,
+                E::Rolling,
+                E::Adhesion,
+            ],
+            normal_stresses_pa: vec![27240.0, 108960.0, 217930.0],
+            shear_m: 0.006,
+            max_stride: 4,
+            seed: 19,
+            diagnose,
+            only_cases: Vec::new(),
+        }
+    }
+}
+
+impl ForeignConfig {
+    /// The reduced foreign proof (CI, `--quick`): the full proof's cases with case 1 (a null) the
+    /// one diagnosed unless `only_cases` is set otherwise, two stresses (27.24 held out, 108.96 kPa
+    /// fitted), 3 mm, cohesion and rolling resistance as candidates, a coarse search, no rate
+    /// check. What it can show in ~2 min: a LAMMPS null is not named.
+    pub fn quick() -> Self {
+        let mut c = ForeignConfig { only_cases: vec![1], ..Default::default() };
+        c.normal_stresses_pa = vec![27240.0, 108960.0];
+        c.shear_m = 0.003;
+        let d = &mut c.diagnose;
+        d.candidates = vec![crate::Candidate::Cohesion, crate::Candidate::RollingResistance];
+        d.golden_iters = 4;
+        d.mu_factors = vec![0.8, 1.25];
+        d.refine_iters = 0;
+        d.refine2d_top = 1;
+        d.refine2d_evals = 8;
+        d.mu_extend = 0;
+        d.rate_check = false;
+        c
+    }
+}
+
+/// Sets the scenario of `cfg` to the rig of `direct-shear.in` as its description gives it: zero
+/// gap, sharp split edges, a 0.5 kg platen moving vertically only, no local damping, a
+/// mass-velocity normal dashpot 6720 1/s, a total Coulomb cap and μ = 0.3819 (kn, ks: Table 1's,
+/// the input's).
+pub fn lammps_rig(cfg: &mut DiagnoseConfig) {
+    let s = &mut cfg.scenario;
+    s.gap_m = 0.0;
+    s.platen_rotate = false;
+    s.model.local_damping = 0.0;
+    let c = &mut s.model.material.contact;
+    c.damping = DampingSpec::MassVelocity { gamma_n: 6720.0, gamma_t: 0.0 };
+    c.coulomb_cap = CoulombCap::Total;
+    let (kn, ks) = (c.kn(), c.ks());
+    c.set_kn_ks_mu(kn, ks, 0.3819);
+}
+
+/// The adhesion table of `pair_style table` (`linear 100001`, keyword `ADH`): force −F0 for
+/// r ≤ d, released linearly to 0 over ε = F0/kn beyond contact, points equally spaced in r²
+/// from 0.0055 m (as `ds-lammps-example`'s table).
+pub fn adhesion_table(f0: f64, kn: f64, d: f64) -> String {
+    let eps = f0 / kn;
+    let n = 100_001;
+    let (r2a, r2b) = (0.0055f64.powi(2), (d + eps).powi(2));
+    let mut s = format!("ADH\nN {n} RSQ 0.0055 {:.12}\n\n", d + eps);
+    for i in 0..n {
+        let r = (r2a + (r2b - r2a) * i as f64 / (n - 1) as f64).sqrt();
+        let (e, f) = if r <= d {
+            (-f0 * eps / 2.0 - f0 * (d - r), -f0)
+        } else {
+            let x = (d + eps - r).max(0.0);
+            (-f0 * x * x / (2.0 * eps), -f0 * x / eps)
+        };
+        s.push_str(&format!("{} {r:.12e} {e:.12e} {f:.12e}\n", i + 1));
+    }
+    s
+}
+
+/// The command-line arguments of one LAMMPS run at `sigma_pa` with the case's `-var` pairs, for
+/// `lmp` started in a folder holding [`DIRECT_SHEAR_IN`] as `direct-shear.in` (and
+/// `adhesion.table` for an adhesion case): it writes `rec_SIG.csv`, `settled_SIG.dump` and
+/// `log_SIG.txt` there ([`lammps_outputs`]).
+pub fn lammps_args(sigma_pa: f64, vars: &[(String, String)]) -> Vec<String> {
+    let sig = format!("{sigma_pa:.0}");
+    let mut a: Vec<String> = ["-in", "direct-shear.in", "-var", "SIG", &sig, "-var", "OUT", ".", "-log"]
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
+    a.push(format!("log_{sig}.txt"));
+    for (k, v) in vars {
+        a.extend([String::from("-var"), k.clone(), v.clone()]);
+    }
+    a
+}
+
+/// The record and settled-dump file names of the LAMMPS run at `sigma_pa` ([`lammps_args`]).
+pub fn lammps_outputs(sigma_pa: f64) -> (String, String) {
+    (format!("rec_{sigma_pa:.0}.csv"), format!("settled_{sigma_pa:.0}.dump"))
+}
+
+/// The instrument's recording of a LAMMPS `rec_SIG.csv`: the rest row, then one record per
+/// `stride` LAMMPS records, each the mean of the records in its interval, with the noise and
+/// quantisation of [`add_noise`]; CSV text as the readers take it.
+pub fn instrument_recording(rec_csv: &str, stride: usize, rng: &mut Pcg64) -> Result<String, DiagnoseError> {
+    let bad = |what: String| DiagnoseError::Input(format!("LAMMPS record: {what}"));
+    let mut rows: Vec<[f64; 3]> = Vec::new();
+    for l in rec_csv.lines().skip(1).filter(|l| !l.starts_with('#')) {
+        let f: Vec<f64> = l
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(format!("{l:?}: {e}")))?;
+        if f.len() < 5 {
+            return Err(bad(format!("{l:?}: {} fields, expected 7", f.len())));
+        }
+        if rows.is_empty() || f[1] > 0.0 {
+            rows.push([f[1] * 1e3, f[2] * 1e-3, f[4] * 1e3]);
+        }
+    }
+    let stride = stride.max(1);
+    let mut recs = vec![rows[0]];
+    for block in rows[1..].chunks(stride).filter(|b| b.len() == stride) {
+        let m = |k: usize| block.iter().map(|r| r[k]).sum::<f64>() / stride as f64;
+        recs.push([block[stride - 1][0], m(1), m(2)]);
+    }
+    let col = |k: usize| recs.iter().map(|r| r[k]).collect::<Vec<f64>>();
+    let (mut u, t, mut v) =
+        (add_noise(&col(0), 0.01, rng), add_noise(&col(1), 0.3, rng), add_noise(&col(2), 0.01, rng));
+    u[0] = 0.0;
+    v[0] = 0.0;
+    let mut s = String::from("shear_displacement_mm,shear_stress_kPa,platen_vertical_displacement_mm\n");
+    for i in 0..u.len() {
+        s.push_str(&format!("{:.2},{:.1},{:.2}\n", u[i], t[i], v[i]));
+    }
+    Ok(s)
+}
+
+/// The settled particles (type 1) of a LAMMPS dump as the packing CSV (`id,x_m,y_m,radius_m`).
+pub fn dump_to_packing(dump: &str) -> Result<String, DiagnoseError> {
+    let start = dump
+        .lines()
+        .position(|l| l.starts_with("ITEM: ATOMS"))
+        .ok_or_else(|| DiagnoseError::Input("LAMMPS dump: no ITEM: ATOMS section".into()))?;
+    let mut s = String::from("id,x_m,y_m,radius_m\n");
+    for l in dump.lines().skip(start + 1) {
+        let p: Vec<&str> = l.split_whitespace().collect();
+        if p.len() >= 5 && p[1] == "1" {
+            s.push_str(&format!("{},{},{},{}\n", p[0], p[2], p[3], p[4]));
+        }
+    }
+    Ok(s)
+}
+
+/// One recording as the instrument made it from a LAMMPS run: its file name
+/// (`sigma_<Pa>.csv`), its CSV text and the settled positions as a packing CSV.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MadeRecording {
+    /// `sigma_<Pa>.csv` (the packing is `settled_positions_<name>`).
+    pub name: String,
+    /// The recording (CSV text, as [`instrument_recording`] makes it).
+    pub recording: String,
+    /// The settled particles (CSV text, as [`dump_to_packing`] makes it).
+    pub packing: String,
+}
+
+/// The instrument's recordings of one case from its LAMMPS runs (`(rec_SIG.csv, settled_SIG.dump)`
+/// per stress, in the order of `cfg.normal_stresses_pa`), and the diagnosis inputs read from them.
+pub fn make_recordings(
+    cfg: &ForeignConfig,
+    case: &ForeignCase,
+    runs: &[(String, String)],
+) -> Result<(Vec<MadeRecording>, Vec<CaseInput>), DiagnoseError> {
+    if runs.len() != cfg.normal_stresses_pa.len() {
+        return Err(DiagnoseError::Input(format!(
+            "foreign case {}: {} LAMMPS runs for {} stresses",
+            case.case,
+            runs.len(),
+            cfg.normal_stresses_pa.len()
+        )));
+    }
+    let mut rng = Pcg64::seed_from_u64(case.noise_seed);
+    let (mut made, mut inputs) = (Vec::new(), Vec::new());
+    for ((rec, dump), (&sg, &stride)) in runs.iter().zip(cfg.normal_stresses_pa.iter().zip(&case.strides)) {
+        let name = format!("sigma_{sg:.0}.csv");
+        let text = instrument_recording(rec, stride, &mut rng)?;
+        let pack = dump_to_packing(dump)?;
+        let recording = parse_recording(&text, &name, None, &[]).map_err(|e| DiagnoseError::Input(e.to_string()))?;
+        let packing = rodbox_packing::parse_csv(&pack).map_err(|e| DiagnoseError::Input(format!("{name}: {e}")))?;
+        inputs.push(CaseInput { recording, packing: Some(packing) });
+        made.push(MadeRecording { name, recording: text, packing: pack });
+    }
+    Ok((made, inputs))
+}
+
+/// One case of the foreign proof as drawn from the seed: what LAMMPS is to run and how the
+/// instrument records it.
+#[derive(Debug, Clone)]
+pub struct ForeignCase {
+    /// Case number (from 1).
+    pub case: usize,
+    /// What it conceals.
+    pub effect: ForeignEffect,
+    /// The concealed magnitude (None for a null).
+    pub truth: Option<f64>,
+    /// The `-var` pairs of its LAMMPS runs (jitter, shear length, the effect's variable).
+    pub vars: Vec<(String, String)>,
+    /// The `pair_style table` file `adhesion.table` of an adhesion case ([`adhesion_table`]).
+    pub adhesion_table: Option<String>,
+    /// Record stride of the instrument at each stress.
+    pub strides: Vec<usize>,
+    /// Seed of the recording noise.
+    pub noise_seed: u64,
+}
+
+/// Draws every case of `cfg` from its seed (every draw is made for every case, so a case's
+/// recordings do not depend on `only_cases`) and returns those to diagnose.
+pub fn plan_cases(cfg: &ForeignConfig) -> Result<Vec<ForeignCase>, DiagnoseError> {
+    if let Some(&bad) = cfg.only_cases.iter().find(|&&c| c == 0 || c > cfg.cases.len()) {
+        return Err(DiagnoseError::Input(format!(
+            "only_cases: case {bad} does not exist (allowed 1..={})",
+            cfg.cases.len()
+        )));
+    }
+    if cfg.normal_stresses_pa.len() < 2 {
+        return Err(DiagnoseError::Input(format!(
+            "normal_stresses_pa: {} given, at least 2 needed",
+            cfg.normal_stresses_pa.len()
+        )));
+    }
+    let kn = cfg.diagnose.scenario.model.material.contact.kn();
+    let mut rng = Pcg64::seed_from_u64(cfg.seed);
+    let mut out = Vec::new();
+    for (k, &effect) in cfg.cases.iter().enumerate() {
+        let truth = effect.draw(&mut rng);
+        let jit: f64 = rng.gen_range(1e-7f64.ln()..1e-5f64.ln()).exp();
+        let strides: Vec<usize> =
+            cfg.normal_stresses_pa.iter().map(|_| rng.gen_range(1..=cfg.max_stride.max(1))).collect();
+        let noise_seed: u64 = rng.gen();
+        if !cfg.only_cases.is_empty() && !cfg.only_cases.contains(&(k + 1)) {
+            continue;
+        }
+        let mut vars =
+            vec![("JIT".to_string(), format!("{jit:.6e}")), ("SHEAR".to_string(), format!("{}", cfg.shear_m))];
+        if let (Some(name), Some(m)) = (effect.lammps_var(), truth) {
+            vars.push((name.to_string(), format!("{m:.6}")));
+        }
+        let adhesion_table =
+            (effect == ForeignEffect::Adhesion).then(|| adhesion_table(truth.unwrap_or(0.0), kn, 0.006));
+        out.push(ForeignCase { case: k + 1, effect, truth, vars, adhesion_table, strides, noise_seed });
+    }
+    Ok(out)
+}
+
+/// The other code of the foreign proof, as the caller runs it (the binary: `lmp` in a folder per
+/// case, the recordings written beside it); the library neither starts processes for it nor
+/// writes files.
+pub trait ForeignCode {
+    /// Runs `case` at each of `stresses_pa`; returns `(rec_SIG.csv, settled_SIG.dump)` as text,
+    /// one per stress in that order.
+    fn run(&mut self, case: &ForeignCase, stresses_pa: &[f64]) -> Result<Vec<(String, String)>, DiagnoseError>;
+    /// Receives the recordings made from those runs before they are diagnosed (to keep them);
+    /// does nothing by default.
+    fn keep(&mut self, _case: &ForeignCase, _made: &[MadeRecording]) -> Result<(), DiagnoseError> {
+        Ok(())
+    }
+}
+
+/// The row of the proof's table for one diagnosed case.
+fn score_case(k: usize, effect: ForeignEffect, truth: Option<f64>, d: &Diagnosis) -> ProveCase {
+    let acc = d.candidates.iter().find(|c| c.accepted);
+    let within = match (truth, acc) {
+        (Some(t), Some(c)) if c.name == effect.name() => Some(t >= c.interval[0] && t <= c.interval[1]),
+        _ => None,
+    };
+    ProveCase {
+        case: k + 1,
+        truth: effect.name().into(),
+        true_value: truth,
+        named: d.missing_physics.clone(),
+        recovered: acc.map(|c| c.value),
+        interval: acc.map(|c| c.interval),
+        within_interval: within,
+        heldout: [d.errors.heldout_before, d.errors.heldout_after],
+        indistinguishable_from: d
+            .candidates
+            .first()
+            .map(|c| c.indistinguishable_from.iter().map(|o| o.name.clone()).collect())
+            .unwrap_or_default(),
+        consistent_set: std::iter::once(d.missing_physics.clone())
+            .chain(d.also_consistent_with.iter().map(|a| a.name.clone()))
+            .collect(),
+    }
+}
+
+/// Whether `lmp` runs (`lmp -h`); the reason when it does not.
+pub fn lammps_available(lmp: &Path) -> Result<(), String> {
+    match Command::new(lmp).arg("-h").output() {
+        Ok(o) if o.status.success() => Ok(()),
+        Ok(o) => Err(format!("{} -h exited with {}", lmp.display(), o.status)),
+        Err(e) => Err(format!("{} not found ({e}); install LAMMPS (apt-get install lammps)", lmp.display())),
+    }
+}
+
+/// Runs the foreign proof: every case drawn from the seed ([`plan_cases`]), run by `code`, recorded
+/// by the instrument ([`make_recordings`]), diagnosed blind.
+pub fn prove_foreign(
+    cfg: &ForeignConfig,
+    code: &mut dyn ForeignCode,
+    ctl: &Control,
+) -> Result<ProveReport, DiagnoseError> {
+    let t0 = Instant::now();
+    let plan = plan_cases(cfg)?;
+    let mut labels = vec!["none".to_string()];
+    labels.extend(crate::Candidate::all().into_iter().map(|c| c.name().to_string()));
+    labels.push("rate".into());
+    let mut confusion = vec![vec![0; labels.len()]; labels.len()];
+    let (mut cases, mut diagnoses) = (Vec::new(), Vec::new());
+    for (i, case) in plan.iter().enumerate() {
+        ctl.report(i as f64 / plan.len() as f64, &format!("foreign case {} ({})", case.case, case.effect.name()));
+        let runs = code.run(case, &cfg.normal_stresses_pa)?;
+        let (made, inputs) = make_recordings(cfg, case, &runs)?;
+        code.keep(case, &made)?;
+        let sub = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
+        let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
+        let row = score_case(case.case - 1, case.effect, case.truth, &d);
+        let ri = labels.iter().position(|l| *l == row.truth).unwrap_or(0);
+        let ci = labels.iter().position(|l| *l == row.named).unwrap_or(0);
+        confusion[ri][ci] += 1;
+        cases.push(row);
+        diagnoses.push(d);
+    }
+    let n = cases.len().max(1) as f64;
+    let right = cases.iter().filter(|c| c.truth == c.named).count() as f64;
+    let in_set = cases.iter().filter(|c| c.consistent_set.contains(&c.truth)).count() as f64;
+    let set_size = cases.iter().map(|c| c.consistent_set.len()).sum::<usize>() as f64 / n;
+    Ok(ProveReport {
+        set_accuracy: [in_set / n, set_size],
+        accuracy: right / n,
+        cases,
+        labels,
+        confusion,
+        wall_s: t0.elapsed().as_secs_f64(),
+        diagnoses,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn instrument_recording_averages_blocks_and_keeps_the_rest_row() {
+        let mut rec = String::from("step,shear_disp_m,tau_upper_Pa,tau_lower_Pa,platen_dy_m,sigma_bottom_Pa,KE_J\n");
+        rec.push_str("0,0.0,100.0,0,0.0,1,0\n# Fix print output\n0,0,0,0,-0.03,0,0\n");
+        for i in 1..=9 {
+            rec.push_str(&format!("{i},{},{},0,{},1,0\n", i as f64 * 1e-5, 1000.0 * i as f64, i as f64 * 1e-6));
+        }
+        let mut rng = Pcg64::seed_from_u64(1);
+        let s = instrument_recording(&rec, 3, &mut rng).unwrap();
+        let lines: Vec<&str> = s.lines().collect();
+        // header, the rest row, 3 records of 3 (the stray LAMMPS row at u = 0 is dropped)
+        assert_eq!(lines.len(), 5, "{s}");
+        assert!(lines[1].starts_with("0.00,"), "{s}");
+        // the second record ends at u = 0.06 mm and averages τ over 4, 5, 6 kPa (1 % noise)
+        let f: Vec<f64> = lines[3].split(',').map(|x| x.parse().unwrap()).collect();
+        assert!((f[0] - 0.06).abs() < 0.011 && (f[1] - 5.0).abs() < 0.5, "{s}");
+    }
+
+    #[test]
+    fn adhesion_table_pulls_f0_in_contact_and_releases_over_f0_over_kn() {
+        let t = adhesion_table(8.0, 10.35e6, 0.006);
+        let rows: Vec<Vec<f64>> =
+            t.lines().skip(3).map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect();
+        assert_eq!(rows.len(), 100_001);
+        assert_eq!(rows[0][3], -8.0);
+        let last = rows.last().unwrap();
+        assert!((last[1] - (0.006 + 8.0 / 10.35e6)).abs() < 1e-12 && last[3].abs() < 1e-6, "{last:?}");
+        assert!(t.starts_with("ADH\nN 100001 RSQ 0.0055 "), "{}", &t[..40]);
+    }
+
+    #[test]
+    fn plan_cases_draws_every_case_whatever_is_selected() {
+        let all = plan_cases(&ForeignConfig::default()).unwrap();
+        assert_eq!(all.len(), 12);
+        let only = plan_cases(&ForeignConfig { only_cases: vec![2, 5], ..Default::default() }).unwrap();
+        assert_eq!(only.iter().map(|c| c.case).collect::<Vec<_>>(), vec![2, 5]);
+        assert_eq!((only[0].truth, &only[0].vars, only[0].noise_seed), (all[1].truth, &all[1].vars, all[1].noise_seed));
+        // the effect's variable is passed; only adhesion has a table
+        assert_eq!(all[1].effect, ForeignEffect::Adhesion);
+        assert!(all[1].vars.iter().any(|(k, _)| k == "COH") && all[1].adhesion_table.is_some());
+        assert!(all[0].vars.len() == 2 && all[0].adhesion_table.is_none() && all[0].truth.is_none());
+        // the quick proof diagnoses case 1 of the same draws (a null), at its own 2 stresses
+        let q = plan_cases(&ForeignConfig::quick()).unwrap();
+        assert_eq!((q.len(), q[0].effect, q[0].strides.len()), (1, ForeignEffect::None, 2));
+        let bad = ForeignConfig { only_cases: vec![13], ..Default::default() };
+        assert!(plan_cases(&bad).unwrap_err().to_string().contains("case 13"));
+    }
+
+    #[test]
+    fn lammps_args_name_the_stress_log_and_variables() {
+        let a = lammps_args(27240.0, &[("JIT".into(), "1e-6".into())]);
+        let want = ["-in", "direct-shear.in", "-var", "SIG", "27240", "-var", "OUT", ".", "-log", "log_27240.txt"];
+        assert_eq!(&a[..10], &want.map(String::from));
+        assert_eq!(&a[10..], &["-var", "JIT", "1e-6"].map(String::from));
+        assert_eq!(lammps_outputs(27240.0), ("rec_27240.csv".to_string(), "settled_27240.dump".to_string()));
+    }
+
+    #[test]
+    fn dump_to_packing_keeps_the_particles_only() {
+        let d = "ITEM: TIMESTEP\n0\nITEM: ATOMS id type x y radius\n1 1 0.003 0.003 0.003\n58 2 0.03 500.1 500\n";
+        assert_eq!(dump_to_packing(d).unwrap(), "id,x_m,y_m,radius_m\n1,0.003,0.003,0.003\n");
+        assert!(dump_to_packing("nothing").is_err());
+    }
+}
