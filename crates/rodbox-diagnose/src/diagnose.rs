@@ -1239,7 +1239,7 @@ fn interp(nodes: &[(f64, f64)], x: f64) -> f64 {
 /// threshold, and on each side extends by linear interpolation in ln x towards the nearest
 /// profile point beyond it (which is above the threshold); with none beyond, it ends at the
 /// outermost point below. A bound above the threshold ends nothing: a better μ may exist at its x
-/// (v4 full proof, end friction 0.179: refinement points at poor μ next to the fit 0.168 cut the
+/// (a full proof's end-friction case, 0.179: refinement points at poor μ next to the fit 0.168 cut the
 /// interval to [0.160, 0.176]). Finally the interval is widened to at least the search's
 /// resolution: the log-midpoints from the best point to its profile neighbours (a grid cannot
 /// locate a minimum better than that).
@@ -1566,7 +1566,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
         // factors is run too (where it is not one of them), so that μ does not stay pinned to a
         // factor grid that may miss the truth; the profile is the best evaluated point at each
         // magnitude. The vertex is only a proposal: the loss is rugged in μ (a peak that moves
-        // jumps the features), and v4's rolling-resistance case had a vertex of loss 0 predicted
+        // jumps the features), and a full proof's rolling-resistance case had a vertex of loss 0 predicted
         // at μ_r 0.1 where every run there was above 450, which sent the refinement to a
         // compensating pair at loss 62 while the truth (loss 3.8) sat next to a grid point of
         // loss 35.
@@ -1621,7 +1621,7 @@ pub fn diagnose(cfg: &DiagnoseConfig, inputs: &[CaseInput], ctl: &Control) -> Re
     // 3b. Joint refinement of the best `refine2d_top` candidates: Nelder–Mead in (ln magnitude, μ,
     // ln stiffness scale) from the profile's best point (Hertz: without the stiffness). The
     // profile's μ at a magnitude is a parabola through a few μ factors, which can sit well off the
-    // joint optimum where the loss is not a parabola in μ (v3's full proof: end friction 0.2 at
+    // joint optimum where the loss is not a parabola in μ (a full proof's end friction 0.2 at
     // μ 0.317, loss 149, where the truth 0.179 at μ 0.382 fits within the noise), and the base
     // calibration's stiffness may have absorbed part of the effect. Each evaluated point bounds the
     // profile at its magnitude from above, so the points join the interval as bounds (inside where
@@ -1955,7 +1955,7 @@ mod tests {
     use super::*;
 
     /// A simulation that stopped (lost rod) is an infinitely bad fit, not a perfect one: its loss is
-    /// +∞ (v3 before this aborted the whole diagnosis; dropping the non-finite z would have scored
+    /// +∞ (aborting would lose the whole diagnosis; dropping the non-finite z would have scored
     /// it 0), and the μ parabola ignores it.
     #[test]
     fn a_failed_simulation_is_an_infinitely_bad_fit() {

@@ -99,15 +99,15 @@ pub struct ProveConfig {
 }
 
 /// The full proof (`rodbox prove`, `just prove`), sized to run in 30–50 min on 2 shared cores
-/// (measured v5: 2199 s wall, 2960 s CPU, 4472 simulations, release, docs/diagnosis.md): the
+/// (measured: 2199 s wall, 2960 s CPU, 4472 simulations, release, docs/diagnosis.md): the
 /// reduced rig of [`ProveConfig::quick`] (1 mm gap, short consolidation), 3 normal stresses
 /// (27.24, 108.96, 217.93 kPa; 108.96 held out), 3 mm of shear, every candidate of
 /// [`crate::Candidate::all`] on its plausible grid with μ factors {0.75, 0.95, 1.15} (μ profiled
 /// by a parabola at each magnitude), golden section on μ (5 iterations), 2 refinements of the
 /// magnitude, the joint Nelder–Mead refinement of the best 2 candidates, 2 interval refits, the
-/// rate check on, and 10 cases: one or two of each hidden effect and three nulls (the tenth, a
-/// second rolling-resistance case, was added in v5; the draws and noise of cases 1–9 are those
-/// of v4, because every case draws in order).
+/// rate check on, and 10 cases: one or two of each hidden effect and three nulls (the tenth is a
+/// second rolling-resistance case; every case draws in order, so a case added at the end leaves
+/// the draws and noise of the earlier ones unchanged).
 impl Default for ProveConfig {
     fn default() -> Self {
         let mut d = DiagnoseConfig::default();

@@ -2,7 +2,7 @@
 //!
 //! The rate is diagnosed by rerunning the base model at half the shear speed, not by fitting. A
 //! single feature moving by more than 2 sd happens by chance when there are 7 features × several
-//! curves (v1 named `rate` on a rolling-resistance case that way), so the rule is a
+//! curves (a per-feature rule named `rate` on a rolling-resistance case that way), so the rule is a
 //! multiple-comparison-aware test of the whole feature vector plus a check that the slower run
 //! actually fits the recording better:
 //!

@@ -228,7 +228,7 @@ fn profile_interval_scales_with_reduced_chi_square_and_resolution() {
 }
 
 /// Bounds (points at whatever μ a search visited) only widen the interval: one above the threshold
-/// next to the best does not cut it (it did in the v4 proof's end-friction case), one below it
+/// next to the best does not cut it (it did in a full proof's end-friction case), one below it
 /// extends it and can be the best; and the interval spans a spike of the rugged loss between two
 /// points below the threshold.
 #[test]
