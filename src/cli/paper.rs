@@ -64,6 +64,10 @@ pub fn run(a: PaperArgs) -> Result<()> {
         for s in &plan.studies {
             rodbox::slurm::submit(&s.spec, &out.join(&s.spec.name), &a.slurm)?;
         }
+        if a.slurm.dry_run {
+            println!("dry run: the {} studies' scripts are written, nothing was submitted", plan.studies.len());
+            return Ok(());
+        }
         println!(
             "submitted the {} studies; when their jobs are done, run `rodbox paper{} --out {}` here: it finds their runs finished, runs the direct shear and element tests (minutes) and writes paper.md",
             plan.studies.len(),
