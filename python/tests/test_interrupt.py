@@ -13,11 +13,14 @@ import rodbox
 
 @pytest.mark.skipif(not hasattr(signal, "raise_signal"), reason="needs signal.raise_signal")
 def test_sigint_during_a_run_returns_a_partial_result(tiny_shear):
-    # long enough to be interrupted: 30 mm of shear would take minutes
+    # long enough to be interrupted: 30 mm of shear at a tenth of the default speed. At the
+    # default speed a fast build lost a rod of this tiny specimen (about 7 mm in) before a 1 s
+    # timer fired; at 0.5 mm/s that point is ten times further away in steps
     tiny_shear["normal_stresses_kpa"] = [27.24]
     tiny_shear["shear_displacement_m"] = 0.03
+    tiny_shear["shear_speed_m_per_s"] = 0.0005
     phases = []
-    timer = threading.Timer(1.0, signal.raise_signal, args=(signal.SIGINT,))
+    timer = threading.Timer(0.5, signal.raise_signal, args=(signal.SIGINT,))
     t0 = time.monotonic()
     timer.start()
     try:
