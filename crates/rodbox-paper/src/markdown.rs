@@ -159,11 +159,11 @@ fn studies_section(p: &Paper, figures: &[Figure], md: &mut String) {
 }
 
 /// What a reader needs to read the lattice's numbers: a square lattice's columns carry no
-/// horizontal force, so its K0 and K_a are zero and its passive K is elastic.
+/// horizontal force at rest, so its K0 is zero, and its passive K is elastic.
 fn lattice_note(s: &StudySummary, md: &mut String) {
     let at_rest_free = s.means.iter().filter(|r| r.packing == "ordered").any(|r| r.k0.abs() < 1e-9);
     if at_rest_free {
-        md.push_str("The ordered packing is a square lattice (its porosity, 21.5 %, is the paper's \"about 20.7 %\"; a hexagonal one would be 9.3 %): its vertical columns carry no horizontal force, so its K0 and K_a are 0, and its passive K is the lattice's elastic response, proportional to kn (Fig. 7), not a failure state.\n\n");
+        md.push_str("The ordered packing is a square lattice (its porosity, 21.5 %, is the paper's \"about 20.7 %\"; a hexagonal one would be 9.3 %): its vertical columns carry no horizontal force at rest, so its K0 is 0; its active K comes only from the columns toppling once the wall has moved away (Fig. 5), and its passive K is the lattice's elastic response, proportional to kn (Fig. 7), not a failure state.\n\n");
     }
 }
 
