@@ -21,6 +21,9 @@ def test_sigint_during_a_run_returns_a_partial_result(tiny_shear):
     tiny_shear["shear_speed_m_per_s"] = 0.0005
     phases = []
     timer = threading.Timer(0.5, signal.raise_signal, args=(signal.SIGINT,))
+    # a shell that starts a job in the background makes it ignore SIGINT, and Python keeps that:
+    # Ctrl-C is Python's own handler here, whatever the test runner inherited
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     t0 = time.monotonic()
     timer.start()
     try:
@@ -28,6 +31,7 @@ def test_sigint_during_a_run_returns_a_partial_result(tiny_shear):
             r = rodbox.run(tiny_shear, progress=lambda f, p: phases.append(f))
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     elapsed = time.monotonic() - t0
     assert r.partial is True
     assert elapsed < 60, f"the run did not stop promptly ({elapsed:.1f} s)"
