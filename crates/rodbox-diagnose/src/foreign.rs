@@ -26,7 +26,7 @@
 //! other code's output ([`make_recordings`]), diagnoses and scores them; running LAMMPS and
 //! keeping its files is the caller's ([`ForeignCode`]; the binary's `rodbox prove --foreign`).
 
-use crate::diagnose::{diagnose, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis};
+use crate::diagnose::{diagnose, CaseInput, DiagnoseConfig, DiagnoseError};
 use crate::prove::{add_noise, ProveCase, ProveReport};
 use crate::recording::parse_recording;
 use rand::{Rng, SeedableRng};
@@ -405,33 +405,6 @@ pub trait ForeignCode {
     }
 }
 
-/// The row of the proof's table for one diagnosed case.
-fn score_case(k: usize, effect: ForeignEffect, truth: Option<f64>, d: &Diagnosis) -> ProveCase {
-    let acc = d.candidates.iter().find(|c| c.accepted);
-    let within = match (truth, acc) {
-        (Some(t), Some(c)) if c.name == effect.name() => Some(t >= c.interval[0] && t <= c.interval[1]),
-        _ => None,
-    };
-    ProveCase {
-        case: k + 1,
-        truth: effect.name().into(),
-        true_value: truth,
-        named: d.missing_physics.clone(),
-        recovered: acc.map(|c| c.value),
-        interval: acc.map(|c| c.interval),
-        within_interval: within,
-        heldout: [d.errors.heldout_before, d.errors.heldout_after],
-        indistinguishable_from: d
-            .candidates
-            .first()
-            .map(|c| c.indistinguishable_from.iter().map(|o| o.name.clone()).collect())
-            .unwrap_or_default(),
-        consistent_set: std::iter::once(d.missing_physics.clone())
-            .chain(d.also_consistent_with.iter().map(|a| a.name.clone()))
-            .collect(),
-    }
-}
-
 /// Whether `lmp` runs (`lmp -h`); the reason when it does not.
 pub fn lammps_available(lmp: &Path) -> Result<(), String> {
     match Command::new(lmp).arg("-h").output() {
@@ -462,7 +435,7 @@ pub fn prove_foreign(
         code.keep(case, &made)?;
         let sub = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
         let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
-        let row = score_case(case.case - 1, case.effect, case.truth, &d);
+        let row = ProveCase::scored(case.case - 1, case.effect.name(), case.truth, &d);
         let ri = labels.iter().position(|l| *l == row.truth).unwrap_or(0);
         let ci = labels.iter().position(|l| *l == row.named).unwrap_or(0);
         confusion[ri][ci] += 1;

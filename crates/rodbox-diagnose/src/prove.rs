@@ -171,6 +171,37 @@ pub struct ProveCase {
     pub consistent_set: Vec<String>,
 }
 
+impl ProveCase {
+    /// The row of case `k` (from 0) whose concealed effect is `truth_name` (magnitude `truth`),
+    /// scored from its diagnosis: the named effect, the accepted candidate's magnitude and
+    /// interval, and whether the interval holds the truth when the right effect was named.
+    pub fn scored(k: usize, truth_name: &str, truth: Option<f64>, d: &crate::diagnose::Diagnosis) -> ProveCase {
+        let acc = d.candidates.iter().find(|c| c.accepted);
+        let within = match (truth, acc) {
+            (Some(t), Some(c)) if c.name == truth_name => Some(t >= c.interval[0] && t <= c.interval[1]),
+            _ => None,
+        };
+        ProveCase {
+            case: k + 1,
+            truth: truth_name.into(),
+            true_value: truth,
+            named: d.missing_physics.clone(),
+            recovered: acc.map(|c| c.value),
+            interval: acc.map(|c| c.interval),
+            within_interval: within,
+            heldout: [d.errors.heldout_before, d.errors.heldout_after],
+            indistinguishable_from: d
+                .candidates
+                .first()
+                .map(|c| c.indistinguishable_from.iter().map(|o| o.name.clone()).collect())
+                .unwrap_or_default(),
+            consistent_set: std::iter::once(d.missing_physics.clone())
+                .chain(d.also_consistent_with.iter().map(|a| a.name.clone()))
+                .collect(),
+        }
+    }
+}
+
 /// The proof's report.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ProveReport {
@@ -304,33 +335,11 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
         }
         ctl.report(k as f64 / cfg.cases.len() as f64, &format!("prove case {}", k + 1));
         let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
-        let named = d.missing_physics.clone();
-        let acc = d.candidates.iter().find(|c| c.accepted);
-        let within = match (truth, acc) {
-            (Some(t), Some(c)) if c.name == hidden.name() => Some(t >= c.interval[0] && t <= c.interval[1]),
-            _ => None,
-        };
+        let row = ProveCase::scored(k, hidden.name(), truth, &d);
         let ri = labels.iter().position(|l| l == hidden.name()).unwrap_or(0);
-        let ci = labels.iter().position(|l| *l == named).unwrap_or(0);
+        let ci = labels.iter().position(|l| *l == row.named).unwrap_or(0);
         confusion[ri][ci] += 1;
-        cases.push(ProveCase {
-            case: k + 1,
-            truth: hidden.name().into(),
-            true_value: truth,
-            named,
-            recovered: acc.map(|c| c.value),
-            interval: acc.map(|c| c.interval),
-            within_interval: within,
-            heldout: [d.errors.heldout_before, d.errors.heldout_after],
-            indistinguishable_from: d
-                .candidates
-                .first()
-                .map(|c| c.indistinguishable_from.iter().map(|o| o.name.clone()).collect())
-                .unwrap_or_default(),
-            consistent_set: std::iter::once(d.missing_physics.clone())
-                .chain(d.also_consistent_with.iter().map(|a| a.name.clone()))
-                .collect(),
-        });
+        cases.push(row);
         diagnoses.push(d);
     }
     let right = cases.iter().filter(|c| c.truth == c.named).count();
