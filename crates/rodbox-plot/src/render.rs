@@ -7,7 +7,7 @@ use std::fmt::{self, Write};
 use crate::ticks::{
     expand_to_step, format_log_tick, format_tick, log_minor_ticks, log_ticks, nice_step, pow10, ticks_with_step,
 };
-use crate::{escape_xml, Chart, Style, PALETTE};
+use crate::{escape_xml, Chart, HLine, Series, Style, PALETTE};
 
 const FONT: &str = "DejaVu Sans, Verdana, Helvetica, Arial, sans-serif";
 const TICK_FONT: f64 = 12.0;
@@ -150,6 +150,8 @@ struct Frame {
     y1: f64,
     xa: Axis,
     ya: Axis,
+    /// Width of the widest y tick label, which places the y axis title.
+    y_tick_w: f64,
 }
 
 impl Frame {
@@ -186,22 +188,54 @@ fn colour(i: usize) -> &'static str {
 pub(crate) fn render(c: &Chart) -> String {
     let w = f64::from(c.width.max(200));
     let h = f64::from(c.height.max(150));
+    let (xa, ya) = axes(c, w, h);
+    let fr = layout(c, w, h, xa, ya);
+    let id = chart_id(c);
 
-    // --- axes -----------------------------------------------------------
-    let finite_pts = || {
-        c.series
-            .iter()
-            .flat_map(|s| s.points.iter().copied())
-            .filter(|&(x, y)| x.is_finite() && y.is_finite() && (!c.log_x || x > 0.0))
-    };
-    let xs: Vec<f64> = finite_pts().map(|p| p.0).collect();
+    let mut o = String::with_capacity(16 * 1024);
+    header(&mut o, c, &fr, &id, w, h);
+    grid_lines(&mut o, &fr);
+
+    // Data, clipped to the plot area; markers are drawn after it, unclipped.
+    let mut data = DataLayer::default();
+    let _ = writeln!(o, r#"<g clip-path="url(#{id})" fill="none">"#);
+    for (k, l) in c.hlines.iter().enumerate() {
+        draw_hline(&mut o, l, c.series.len() + k, &fr, &mut data);
+    }
+    for (k, s) in c.series.iter().enumerate() {
+        draw_series(&mut o, s, k, &fr, &mut data);
+    }
+    let _ = writeln!(o, "</g>");
+    for layer in &data.markers {
+        o.push_str(layer);
+    }
+    // Reference lines come first in the data, but read better listed last.
+    data.legend.rotate_left(c.hlines.iter().filter(|l| !l.name.is_empty()).count());
+
+    frame_and_ticks(&mut o, &fr);
+    let xl_y = tick_labels(&mut o, &fr);
+    axis_labels(&mut o, c, &fr, xl_y);
+    draw_legend(&mut o, &fr, &data.legend, &data.occupied);
+    o.push_str("</svg>\n");
+    o
+}
+
+/// The x axis fits every finite point; the y axis fits what is visible in x:
+/// points, error bounds and reference lines.
+fn axes(c: &Chart, w: f64, h: f64) -> (Axis, Axis) {
+    let xs: Vec<f64> = c
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|&(x, y)| x.is_finite() && y.is_finite() && (!c.log_x || x > 0.0))
+        .map(|p| p.0)
+        .collect();
     let xa = if c.log_x {
         Axis::log10(&xs, c.x_range)
     } else {
         let target = ((w - 120.0) / 100.0).round().clamp(2.0, 10.0) as usize;
         Axis::linear(&xs, c.x_range, target, false)
     };
-    // y fits what is visible in x: points, error bounds and reference lines.
     let mut ys: Vec<f64> = Vec::new();
     for s in &c.series {
         for (i, &(x, y)) in s.points.iter().enumerate() {
@@ -217,8 +251,11 @@ pub(crate) fn render(c: &Chart) -> String {
     ys.extend(c.hlines.iter().map(|l| l.y).filter(|y| y.is_finite()));
     let y_target = ((h - 100.0) / 70.0).round().clamp(2.0, 10.0) as usize;
     let ya = Axis::linear(&ys, c.y_range, y_target, true);
+    (xa, ya)
+}
 
-    // --- layout ---------------------------------------------------------
+/// Margins sized from the estimated widths of the tick labels and the axis titles.
+fn layout(c: &Chart, w: f64, h: f64, xa: Axis, ya: Axis) -> Frame {
     let y_tick_w = ya.labels.iter().map(|l| text_w(l, TICK_FONT)).fold(0.0, f64::max);
     let first_x_w = xa.labels.first().map_or(0.0, |l| text_w(l, TICK_FONT));
     let last_x_w = xa.labels.last().map_or(0.0, |l| text_w(l, TICK_FONT));
@@ -232,10 +269,11 @@ pub(crate) fn render(c: &Chart) -> String {
     let x1 = (w - right).max(x0 + 20.0);
     let y0 = top;
     let y1 = (h - bottom).max(y0 + 20.0);
-    let fr = Frame { x0, x1, y0, y1, xa, ya };
-    let id = chart_id(c);
+    Frame { x0, x1, y0, y1, xa, ya, y_tick_w }
+}
 
-    let mut o = String::with_capacity(16 * 1024);
+/// The `<svg>` element, the title, the white background and the plot area's clip path.
+fn header(o: &mut String, c: &Chart, fr: &Frame, id: &str, w: f64, h: f64) {
     let title = escape_xml(&c.title);
     // `write!` into a String cannot fail; results are ignored on purpose.
     let _ = writeln!(
@@ -251,13 +289,16 @@ pub(crate) fn render(c: &Chart) -> String {
     let _ = writeln!(
         o,
         r#"<defs><clipPath id="{id}"><rect x="{}" y="{}" width="{}" height="{}"/></clipPath></defs>"#,
-        N(x0),
-        N(y0),
-        N(x1 - x0),
-        N(y1 - y0)
+        N(fr.x0),
+        N(fr.y0),
+        N(fr.x1 - fr.x0),
+        N(fr.y1 - fr.y0)
     );
+}
 
-    // --- grid -----------------------------------------------------------
+/// Minor (log) grid lines, then the grid at every labelled tick.
+fn grid_lines(o: &mut String, fr: &Frame) {
+    let (x0, x1, y0, y1) = (fr.x0, fr.x1, fr.y0, fr.y1);
     if !fr.xa.minor.is_empty() {
         let _ = writeln!(o, r#"<g stroke="{MINOR_GRID}" stroke-width="1">"#);
         for &t in &fr.xa.minor {
@@ -276,125 +317,135 @@ pub(crate) fn render(c: &Chart) -> String {
         let _ = writeln!(o, r#"<line x1="{1}" y1="{0}" x2="{2}" y2="{0}"/>"#, N(y), N(x0), N(x1));
     }
     let _ = writeln!(o, "</g>");
+}
 
-    // --- data (clipped to the plot area) ----------------------------------
-    let mut legend: Vec<LegendEntry> = Vec::new();
-    // Screen points occupied by data, used to place the legend.
-    let mut occupied: Vec<(f64, f64)> = Vec::new();
+/// What drawing the data leaves for later: the legend entries, the screen
+/// points occupied by data (to place the legend) and the unclipped marker layers.
+#[derive(Default)]
+struct DataLayer {
+    legend: Vec<LegendEntry>,
+    occupied: Vec<(f64, f64)>,
+    markers: Vec<String>,
+}
 
-    let _ = writeln!(o, r#"<g clip-path="url(#{id})" fill="none">"#);
-    for (k, l) in c.hlines.iter().enumerate() {
-        let col = colour(l.colour.unwrap_or(c.series.len() + k));
-        if l.y.is_finite() {
-            let y = fr.sy(l.y);
-            let dash = if l.dashed { format!(r#" stroke-dasharray="{DASH}""#) } else { String::new() };
-            let _ = writeln!(
-                o,
-                r#"<line x1="{1}" y1="{0}" x2="{2}" y2="{0}" stroke="{col}" stroke-width="1.6"{dash}/>"#,
-                N(y),
-                N(x0),
-                N(x1)
-            );
-            if fr.ya.contains(l.y) {
-                let n = ((x1 - x0) / 8.0).ceil() as usize;
-                occupied.extend((0..=n).map(|i| (x0 + (x1 - x0) * i as f64 / n as f64, y)));
+fn draw_hline(o: &mut String, l: &HLine, default_colour: usize, fr: &Frame, data: &mut DataLayer) {
+    let col = colour(l.colour.unwrap_or(default_colour));
+    let (x0, x1) = (fr.x0, fr.x1);
+    if l.y.is_finite() {
+        let y = fr.sy(l.y);
+        let dash = if l.dashed { format!(r#" stroke-dasharray="{DASH}""#) } else { String::new() };
+        let _ = writeln!(
+            o,
+            r#"<line x1="{1}" y1="{0}" x2="{2}" y2="{0}" stroke="{col}" stroke-width="1.6"{dash}/>"#,
+            N(y),
+            N(x0),
+            N(x1)
+        );
+        if fr.ya.contains(l.y) {
+            let n = ((x1 - x0) / 8.0).ceil() as usize;
+            data.occupied.extend((0..=n).map(|i| (x0 + (x1 - x0) * i as f64 / n as f64, y)));
+        }
+    }
+    if !l.name.is_empty() {
+        data.legend.push(LegendEntry { name: l.name.clone(), colour: col, line: true, dashed: l.dashed, marker: None });
+    }
+}
+
+fn draw_series(o: &mut String, s: &Series, k: usize, fr: &Frame, data: &mut DataLayer) {
+    let col = colour(s.colour.unwrap_or(k));
+    let shape = s.colour.unwrap_or(k) % MARKER_SHAPES;
+    if let Some(err) = &s.y_err {
+        draw_error_bars(o, s, err, col, fr, &mut data.occupied);
+    }
+    if s.style.has_line() {
+        draw_lines(o, s, col, fr, &mut data.occupied);
+    }
+    data.occupied.extend(s.points.iter().filter(|&&p| fr.inside(p)).filter_map(|&p| fr.map(p)));
+
+    // Markers are drawn unclipped (so points on the frame show whole),
+    // but only for points inside the axis ranges.
+    if s.style.has_markers() {
+        let mut m = String::new();
+        for &p in s.points.iter().filter(|&&p| fr.inside(p)) {
+            if let Some((x, y)) = fr.map(p) {
+                marker(&mut m, shape, x, y);
             }
         }
-        if !l.name.is_empty() {
-            legend.push(LegendEntry { name: l.name.clone(), colour: col, line: true, dashed: l.dashed, marker: None });
+        if !m.is_empty() {
+            data.markers.push(format!("<g fill=\"{col}\" stroke=\"#ffffff\" stroke-width=\"0.8\">\n{m}</g>\n"));
         }
     }
 
-    let mut marker_layers: Vec<String> = Vec::new();
-    for (k, s) in c.series.iter().enumerate() {
-        let col = colour(s.colour.unwrap_or(k));
-        let shape = s.colour.unwrap_or(k) % MARKER_SHAPES;
-        let screen: Vec<Option<(f64, f64)>> = s.points.iter().map(|&p| fr.map(p)).collect();
+    if !s.name.is_empty() {
+        data.legend.push(LegendEntry {
+            name: s.name.clone(),
+            colour: col,
+            line: s.style.has_line(),
+            dashed: s.style == Style::Dashed,
+            marker: s.style.has_markers().then_some(shape),
+        });
+    }
+}
 
-        // Error bars.
-        if let Some(err) = &s.y_err {
-            let mut bars = String::new();
-            for (&(x, _), &(lo, hi)) in s.points.iter().zip(err) {
-                if !(fr.xa.contains(x) && lo.is_finite() && hi.is_finite()) {
-                    continue;
-                }
-                let sx = fr.sx(x);
-                let (a, b) = (fr.sy(lo), fr.sy(hi));
-                let _ =
-                    write!(bars, "M{0},{1}V{2}M{3},{1}H{4}M{3},{2}H{4}", N(sx), N(a), N(b), N(sx - 4.0), N(sx + 4.0));
-                occupied.extend([(sx, a), (sx, b), (sx, 0.5 * (a + b))]);
-            }
-            if !bars.is_empty() {
-                let _ = writeln!(o, r#"<path class="errorbars" stroke="{col}" stroke-width="1.3" d="{bars}"/>"#);
-            }
+fn draw_error_bars(
+    o: &mut String,
+    s: &Series,
+    err: &[(f64, f64)],
+    col: &str,
+    fr: &Frame,
+    occupied: &mut Vec<(f64, f64)>,
+) {
+    let mut bars = String::new();
+    for (&(x, _), &(lo, hi)) in s.points.iter().zip(err) {
+        if !(fr.xa.contains(x) && lo.is_finite() && hi.is_finite()) {
+            continue;
         }
+        let sx = fr.sx(x);
+        let (a, b) = (fr.sy(lo), fr.sy(hi));
+        let _ = write!(bars, "M{0},{1}V{2}M{3},{1}H{4}M{3},{2}H{4}", N(sx), N(a), N(b), N(sx - 4.0), N(sx + 4.0));
+        occupied.extend([(sx, a), (sx, b), (sx, 0.5 * (a + b))]);
+    }
+    if !bars.is_empty() {
+        let _ = writeln!(o, r#"<path class="errorbars" stroke="{col}" stroke-width="1.3" d="{bars}"/>"#);
+    }
+}
 
-        // Lines: one polyline per run of drawable points.
-        if s.style.has_line() {
-            let dash = if s.style == Style::Dashed { format!(r#" stroke-dasharray="{DASH}""#) } else { String::new() };
-            for run in screen.split(|p| p.is_none()) {
-                let run: Vec<(f64, f64)> = run.iter().flatten().copied().collect();
-                match run.len() {
-                    0 => {}
-                    1 if !s.style.has_markers() => {
-                        // An isolated point would be invisible as a line.
-                        let _ =
-                            writeln!(o, r#"<circle cx="{}" cy="{}" r="2.2" fill="{col}"/>"#, N(run[0].0), N(run[0].1));
-                    }
-                    1 => {}
-                    _ => {
-                        let pts: Vec<String> = run.iter().map(|&(x, y)| format!("{},{}", N(x), N(y))).collect();
-                        let _ = writeln!(
-                            o,
-                            r#"<polyline stroke="{col}" stroke-width="{LINE_W}" stroke-linejoin="round" stroke-linecap="round"{dash} points="{}"/>"#,
-                            pts.join(" ")
-                        );
-                        for pair in run.windows(2) {
-                            let ((ax, ay), (bx, by)) = (pair[0], pair[1]);
-                            let n = (((bx - ax).hypot(by - ay) / 8.0).ceil() as usize).min(500);
-                            occupied.extend((1..n).map(|i| {
-                                let t = i as f64 / n as f64;
-                                (ax + t * (bx - ax), ay + t * (by - ay))
-                            }));
-                        }
-                    }
-                }
+/// One polyline per run of drawable points.
+fn draw_lines(o: &mut String, s: &Series, col: &str, fr: &Frame, occupied: &mut Vec<(f64, f64)>) {
+    let screen: Vec<Option<(f64, f64)>> = s.points.iter().map(|&p| fr.map(p)).collect();
+    let dash = if s.style == Style::Dashed { format!(r#" stroke-dasharray="{DASH}""#) } else { String::new() };
+    for run in screen.split(|p| p.is_none()) {
+        let run: Vec<(f64, f64)> = run.iter().flatten().copied().collect();
+        match run.len() {
+            0 => {}
+            1 if !s.style.has_markers() => {
+                // An isolated point would be invisible as a line.
+                let _ = writeln!(o, r#"<circle cx="{}" cy="{}" r="2.2" fill="{col}"/>"#, N(run[0].0), N(run[0].1));
             }
-        }
-        occupied.extend(s.points.iter().filter(|&&p| fr.inside(p)).filter_map(|&p| fr.map(p)));
-
-        // Markers are drawn unclipped (so points on the frame show whole),
-        // but only for points inside the axis ranges.
-        if s.style.has_markers() {
-            let mut m = String::new();
-            for &p in s.points.iter().filter(|&&p| fr.inside(p)) {
-                if let Some((x, y)) = fr.map(p) {
-                    marker(&mut m, shape, x, y);
+            1 => {}
+            _ => {
+                let pts: Vec<String> = run.iter().map(|&(x, y)| format!("{},{}", N(x), N(y))).collect();
+                let _ = writeln!(
+                    o,
+                    r#"<polyline stroke="{col}" stroke-width="{LINE_W}" stroke-linejoin="round" stroke-linecap="round"{dash} points="{}"/>"#,
+                    pts.join(" ")
+                );
+                for pair in run.windows(2) {
+                    let ((ax, ay), (bx, by)) = (pair[0], pair[1]);
+                    let n = (((bx - ax).hypot(by - ay) / 8.0).ceil() as usize).min(500);
+                    occupied.extend((1..n).map(|i| {
+                        let t = i as f64 / n as f64;
+                        (ax + t * (bx - ax), ay + t * (by - ay))
+                    }));
                 }
             }
-            if !m.is_empty() {
-                marker_layers.push(format!("<g fill=\"{col}\" stroke=\"#ffffff\" stroke-width=\"0.8\">\n{m}</g>\n"));
-            }
-        }
-
-        if !s.name.is_empty() {
-            legend.push(LegendEntry {
-                name: s.name.clone(),
-                colour: col,
-                line: s.style.has_line(),
-                dashed: s.style == Style::Dashed,
-                marker: s.style.has_markers().then_some(shape),
-            });
         }
     }
-    let _ = writeln!(o, "</g>");
-    for layer in &marker_layers {
-        o.push_str(layer);
-    }
-    // Reference lines come first in the data, but read better listed last.
-    legend.rotate_left(c.hlines.iter().filter(|l| !l.name.is_empty()).count());
+}
 
-    // --- frame, ticks, labels -------------------------------------------
+/// The plot frame and the tick marks (minor ones shorter).
+fn frame_and_ticks(o: &mut String, fr: &Frame) {
+    let (x0, x1, y0, y1) = (fr.x0, fr.x1, fr.y0, fr.y1);
     let _ = writeln!(
         o,
         r#"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="{FRAME}" stroke-width="1"/>"#,
@@ -416,8 +467,12 @@ pub(crate) fn render(c: &Chart) -> String {
     if !tick_path.is_empty() {
         let _ = writeln!(o, r#"<path stroke="{FRAME}" stroke-width="1" fill="none" d="{tick_path}"/>"#);
     }
+}
 
-    // x tick labels, thinned if they would collide.
+/// Tick labels (x labels thinned if they would collide); returns the baseline
+/// of the x tick labels, below which the x axis title goes.
+fn tick_labels(o: &mut String, fr: &Frame) -> f64 {
+    let (x0, x1, y1) = (fr.x0, fr.x1, fr.y1);
     let max_xw = fr.xa.labels.iter().map(|l| text_w(l, TICK_FONT)).fold(0.0, f64::max);
     let n_x = fr.xa.ticks.len().max(1) as f64;
     let every = (((max_xw + 10.0) * n_x / (x1 - x0)).ceil() as usize).max(1);
@@ -444,7 +499,12 @@ pub(crate) fn render(c: &Chart) -> String {
         );
     }
     let _ = writeln!(o, "</g>");
+    xl_y
+}
 
+/// The x and y axis titles and the chart title.
+fn axis_labels(o: &mut String, c: &Chart, fr: &Frame, xl_y: f64) {
+    let (x0, x1, y0, y1) = (fr.x0, fr.x1, fr.y0, fr.y1);
     if !c.x_label.is_empty() {
         let _ = writeln!(
             o,
@@ -456,7 +516,7 @@ pub(crate) fn render(c: &Chart) -> String {
         );
     }
     if !c.y_label.is_empty() {
-        let bx = x0 - TICK_LEN - 4.0 - y_tick_w - 8.0 - 0.25 * LABEL_FONT;
+        let bx = x0 - TICK_LEN - 4.0 - fr.y_tick_w - 8.0 - 0.25 * LABEL_FONT;
         let by = 0.5 * (y0 + y1);
         let _ = writeln!(
             o,
@@ -467,6 +527,7 @@ pub(crate) fn render(c: &Chart) -> String {
             escape_xml(&c.y_label)
         );
     }
+    let title = escape_xml(&c.title);
     if !title.is_empty() {
         let _ = writeln!(
             o,
@@ -476,10 +537,6 @@ pub(crate) fn render(c: &Chart) -> String {
             N(TITLE_FONT)
         );
     }
-
-    draw_legend(&mut o, &fr, &legend, &occupied);
-    o.push_str("</svg>\n");
-    o
 }
 
 /// Append one marker of the given shape centred at `(x, y)`.
