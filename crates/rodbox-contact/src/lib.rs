@@ -7,7 +7,7 @@
 //! [`ContactLawSpec`]; the solver is generic over [`ContactModel`] and so the hot loop is
 //! monomorphised for the chosen law and contains no per-contact dispatch.
 //!
-//! ## The paper's law (default, [`LinearModel`])
+//! ## The paper's law (default, [`ContactLaw`])
 //! With overlap `Un > 0`, normal `n` (from particle i to particle j) and tangent `t = perp(n)`:
 //!
 //! * normal: `Fn = kn·Un` (no tension from the spring: out of contact every force is zero);
@@ -270,47 +270,104 @@ impl ContactLawSpec {
 
     /// Checks every number; `field` is the path of this law in the input (e.g. `material.contact`).
     pub fn validate(&self, field: &str) -> Result<(), InputError> {
-        match self.normal {
-            NormalSpec::Linear { kn } => check_positive(&format!("{field}.normal.kn"), kn, "N/m")?,
-            NormalSpec::Hertz { kn, overlap_ref, overlap_max, .. } => {
-                check_positive(&format!("{field}.normal.kn"), kn, "N/m")?;
-                check_range(&format!("{field}.normal.overlap_ref"), overlap_ref, Real::MIN_POSITIVE, 1e-2, "m")?;
-                if let Some(m) = overlap_max {
-                    check_range(&format!("{field}.normal.overlap_max"), m, overlap_ref, 1.0, "m")?;
-                }
-            }
-        }
-        match self.tangential {
-            TangentialSpec::LinearCoulomb { ks, mu } => {
-                check_positive(&format!("{field}.tangential.ks"), ks, "N/m")?;
-                check_range(&format!("{field}.tangential.mu"), mu, 0.0, 10.0, "")?;
-            }
-        }
-        match self.damping {
-            DampingSpec::None => {}
-            DampingSpec::CriticalRatio { normal, tangential } => {
-                check_range(&format!("{field}.damping.normal"), normal, 0.0, 1.0, "")?;
-                check_range(&format!("{field}.damping.tangential"), tangential, 0.0, 1.0, "")?;
-            }
-            DampingSpec::MassVelocity { gamma_n, gamma_t } => {
-                check_range(&format!("{field}.damping.gamma_n"), gamma_n, 0.0, 1e9, "1/s")?;
-                check_range(&format!("{field}.damping.gamma_t"), gamma_t, 0.0, 1e9, "1/s")?;
-            }
-        }
-        match self.rolling {
-            RollingSpec::None => {}
-            RollingSpec::Linear { mu_r } => check_range(&format!("{field}.rolling.mu_r"), mu_r, 0.0, 1.0, "")?,
-        }
-        match self.cohesion {
-            CohesionSpec::None => {}
-            CohesionSpec::ConstantPull { f0 } => check_range(&format!("{field}.cohesion.f0"), f0, 0.0, 1e9, "N")?,
-        }
-        Ok(())
+        self.normal.validate(&format!("{field}.normal"))?;
+        self.tangential.validate(&format!("{field}.tangential"))?;
+        self.damping.validate(&format!("{field}.damping"))?;
+        self.rolling.validate(&format!("{field}.rolling"))?;
+        self.cohesion.validate(&format!("{field}.cohesion"))
     }
 
     /// Builds the hot-loop model. Callers validate first.
-    pub fn build(&self) -> LinearModel {
-        LinearModel::new(self)
+    pub fn build(&self) -> ContactLaw {
+        ContactLaw::new(self)
+    }
+}
+
+// Each slot checks its own numbers (`field` is the slot's path) and folds itself: a new variant
+// is one arm in each of these matches, and the compiler lists them.
+
+impl NormalSpec {
+    fn validate(&self, field: &str) -> Result<(), InputError> {
+        match *self {
+            NormalSpec::Linear { kn } => check_positive(&format!("{field}.kn"), kn, "N/m"),
+            NormalSpec::Hertz { kn, overlap_ref, overlap_max, .. } => {
+                check_positive(&format!("{field}.kn"), kn, "N/m")?;
+                check_range(&format!("{field}.overlap_ref"), overlap_ref, Real::MIN_POSITIVE, 1e-2, "m")?;
+                match overlap_max {
+                    Some(m) => check_range(&format!("{field}.overlap_max"), m, overlap_ref, 1.0, "m"),
+                    None => Ok(()),
+                }
+            }
+        }
+    }
+
+    /// The folded spring.
+    fn law(&self) -> NormalLaw {
+        match *self {
+            NormalSpec::Linear { .. } => NormalLaw::Linear,
+            NormalSpec::Hertz { kn, overlap_ref, overlap_max, mindlin } => NormalLaw::Hertz(HertzLaw {
+                kh: kn / overlap_ref.sqrt(),
+                u_max: overlap_max.unwrap_or(HERTZ_DEFAULT_MAX_FACTOR * overlap_ref),
+                inv_uref: 1.0 / overlap_ref,
+                mindlin,
+            }),
+        }
+    }
+}
+
+impl TangentialSpec {
+    fn validate(&self, field: &str) -> Result<(), InputError> {
+        match *self {
+            TangentialSpec::LinearCoulomb { ks, mu } => {
+                check_positive(&format!("{field}.ks"), ks, "N/m")?;
+                check_range(&format!("{field}.mu"), mu, 0.0, 10.0, "")
+            }
+        }
+    }
+}
+
+impl DampingSpec {
+    fn validate(&self, field: &str) -> Result<(), InputError> {
+        match *self {
+            DampingSpec::None => Ok(()),
+            DampingSpec::CriticalRatio { normal, tangential } => {
+                check_range(&format!("{field}.normal"), normal, 0.0, 1.0, "")?;
+                check_range(&format!("{field}.tangential"), tangential, 0.0, 1.0, "")
+            }
+            DampingSpec::MassVelocity { gamma_n, gamma_t } => {
+                check_range(&format!("{field}.gamma_n"), gamma_n, 0.0, 1e9, "1/s")?;
+                check_range(&format!("{field}.gamma_t"), gamma_t, 0.0, 1e9, "1/s")
+            }
+        }
+    }
+
+    /// `(an, bn, at, bt)` of the dashpots `c = a·sqrt(m_eff) + b·m_eff` for stiffnesses kn, ks.
+    fn coefficients(&self, kn: Real, ks: Real) -> (Real, Real, Real, Real) {
+        match *self {
+            DampingSpec::None => (0.0, 0.0, 0.0, 0.0),
+            DampingSpec::CriticalRatio { normal, tangential } => {
+                (2.0 * normal * kn.sqrt(), 0.0, 2.0 * tangential * ks.sqrt(), 0.0)
+            }
+            DampingSpec::MassVelocity { gamma_n, gamma_t } => (0.0, gamma_n, 0.0, gamma_t),
+        }
+    }
+}
+
+impl RollingSpec {
+    fn validate(&self, field: &str) -> Result<(), InputError> {
+        match *self {
+            RollingSpec::None => Ok(()),
+            RollingSpec::Linear { mu_r } => check_range(&format!("{field}.mu_r"), mu_r, 0.0, 1.0, ""),
+        }
+    }
+}
+
+impl CohesionSpec {
+    fn validate(&self, field: &str) -> Result<(), InputError> {
+        match *self {
+            CohesionSpec::None => Ok(()),
+            CohesionSpec::ConstantPull { f0 } => check_range(&format!("{field}.f0"), f0, 0.0, 1e9, "N"),
+        }
     }
 }
 
@@ -352,6 +409,9 @@ pub struct ContactOutput {
 }
 
 /// A contact law ready for the hot loop.
+///
+/// Every method that the engine relies on for correctness is required, so a new law cannot
+/// compile without its elastic energy and the stiffness bounds of the time step.
 pub trait ContactModel: Copy + Send + Sync + 'static {
     /// Builds the model from a validated spec.
     fn from_spec(spec: &ContactLawSpec) -> Self;
@@ -359,26 +419,120 @@ pub trait ContactModel: Copy + Send + Sync + 'static {
     fn force(&self, c: &ContactInput, h: &mut History, dt: Real) -> ContactOutput;
     /// Elastic energy stored in the contact (J).
     fn elastic_energy(&self, overlap: Real, h: &History) -> Real;
-    /// Normal stiffness used for the time-step estimate (N/m).
+    /// An upper bound of the tangent normal stiffness at every overlap (N/m): the critical time
+    /// step is computed from it.
     fn normal_stiffness(&self) -> Real;
-    /// Shear stiffness used for the time-step estimate (N/m).
+    /// An upper bound of the tangential stiffness at every overlap (N/m).
     fn shear_stiffness(&self) -> Real;
     /// The constants of the engine's vectorised linear pair kernel when that kernel computes
     /// this law bit for bit (the linear spring, any damping, either Coulomb cap, constant
     /// cohesion, no rolling resistance); `None` sends the run to the generic kernel, which calls
-    /// [`ContactModel::force`]. Every law answers explicitly: a new law that returns `Some`
+    /// [`ContactModel::force`]. Every law answers explicitly: a law that returns `Some`
     /// promises that the kernel's arithmetic (`rodbox-sim`'s `fast_pairs`) is its own.
-    fn linear_kernel(&self) -> Option<LinearModel>;
+    fn linear_kernel(&self) -> Option<LinearKernel>;
 }
 
-/// The linear law with every slot folded into a few constants (see the crate docs). The fields
-/// are public so that specialised kernels (the engine's vectorised pair loop) use exactly these
-/// constants instead of folding the spec a second time.
+/// What the engine's vectorised pair kernel computes: the linear spring `Fn = kn·Un`, dashpots,
+/// the incremental Coulomb spring and a constant cohesive pull, and nothing else. The fields are
+/// public so that the kernel uses exactly these constants instead of folding the spec a second
+/// time.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LinearModel {
+pub struct LinearKernel {
     /// Normal stiffness (N/m).
     pub kn: Real,
     /// Shear stiffness (N/m).
+    pub ks: Real,
+    /// Friction coefficient.
+    pub mu: Real,
+    /// Normal dashpot `c_n = an·sqrt(m_eff) + bn·m_eff`: the critical-ratio part.
+    pub an: Real,
+    /// Normal dashpot: the mass-velocity part.
+    pub bn: Real,
+    /// Tangential dashpot `c_t = at·sqrt(m_eff) + bt·m_eff`: the critical-ratio part.
+    pub at: Real,
+    /// Tangential dashpot: the mass-velocity part.
+    pub bt: Real,
+    /// 1 when the Coulomb cap includes the dashpot, else 0.
+    pub cap_total: Real,
+    /// Cohesive pull-off force (N, 0 = off).
+    pub f0: Real,
+}
+
+impl LinearKernel {
+    /// Dashpot coefficients `(c_n, c_t)` (N·s/m) of a contact of effective mass `m_eff` (kg).
+    #[inline(always)]
+    pub fn damping_coefficients(&self, m_eff: Real) -> (Real, Real) {
+        let sq = m_eff.sqrt();
+        (self.an * sq + self.bn * m_eff, self.at * sq + self.bt * m_eff)
+    }
+}
+
+/// The normal slot folded into constants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NormalLaw {
+    /// `Fn = kn·Un`, kn in [`ContactLaw::kn`].
+    Linear,
+    /// The Hertz-type spring.
+    Hertz(HertzLaw),
+}
+
+/// The Hertz-type normal spring `Fn = k_h·Un^1.5`, continued linearly beyond `u_max`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HertzLaw {
+    /// `k_h = kn/sqrt(U_ref)` (N/m^1.5).
+    pub kh: Real,
+    /// Overlap beyond which the force continues linearly (m).
+    pub u_max: Real,
+    /// `1/U_ref` (1/m).
+    pub inv_uref: Real,
+    /// Whether the tangential stiffness scales as `sqrt(Un/U_ref)` (Mindlin).
+    pub mindlin: bool,
+}
+
+impl HertzLaw {
+    /// At overlap `u > 0`: `(Fn elastic, tangent stiffness dFn/dUn, tangential scale ks_eff/ks)`.
+    #[inline]
+    pub fn at(&self, u: Real) -> (Real, Real, Real) {
+        let ue = u.min(self.u_max);
+        let sq = ue.sqrt();
+        let kt = 1.5 * self.kh * sq;
+        let fe = self.kh * ue * sq + kt * (u - ue);
+        let s = if self.mindlin { (ue * self.inv_uref).sqrt() } else { 1.0 };
+        (fe, kt, s)
+    }
+
+    /// `∫ Fn dUn` from 0 to `overlap > 0` (J), the linear continuation included.
+    fn normal_energy(&self, overlap: Real) -> Real {
+        let ue = overlap.min(self.u_max);
+        let sq = ue.sqrt();
+        let x = overlap - ue;
+        0.4 * self.kh * ue * ue * sq + self.kh * ue * sq * x + 0.75 * self.kh * sq * x * x
+    }
+
+    /// The largest tangent stiffness, reached at `u_max` and kept beyond it (N/m).
+    fn stiffness_bound(&self) -> Real {
+        1.5 * self.kh * self.u_max.sqrt()
+    }
+
+    /// The largest tangential scale `ks_eff/ks`.
+    fn shear_scale_bound(&self) -> Real {
+        if self.mindlin {
+            (self.u_max * self.inv_uref).sqrt()
+        } else {
+            1.0
+        }
+    }
+}
+
+/// The paper's contact law and its extensions, every slot folded into constants (see the crate
+/// docs): the normal spring ([`NormalLaw`]: linear or Hertz-type), the dashpots, the incremental
+/// Coulomb spring, rolling resistance and cohesion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactLaw {
+    /// Normal stiffness (N/m): the linear spring's, or the Hertz law's secant at its reference
+    /// overlap.
+    pub kn: Real,
+    /// Shear stiffness (N/m), at the reference overlap for a Mindlin-scaled Hertz law.
     pub ks: Real,
     /// Friction coefficient.
     pub mu: Real,
@@ -396,24 +550,11 @@ pub struct LinearModel {
     pub mu_r: Real,
     /// Cohesive pull-off force (N, 0 = off).
     pub f0: Real,
-    /// Hertz coefficient `k_h = kn/sqrt(U_ref)` (N/m^1.5); 0 = the linear spring.
-    pub kh: Real,
-    /// Hertz: overlap beyond which the force continues linearly (m).
-    pub u_max: Real,
-    /// Hertz: `1/U_ref` (1/m).
-    pub inv_uref: Real,
-    /// Hertz: 1 when the tangential stiffness scales as `sqrt(Un/U_ref)` (Mindlin), else 0.
-    pub mindlin: Real,
+    /// The normal spring.
+    pub normal: NormalLaw,
 }
 
-impl LinearModel {
-    /// Dashpot coefficients `(c_n, c_t)` (N·s/m) of a contact of effective mass `m_eff` (kg).
-    #[inline(always)]
-    pub fn damping_coefficients(&self, m_eff: Real) -> (Real, Real) {
-        let sq = m_eff.sqrt();
-        (self.an * sq + self.bn * m_eff, self.at * sq + self.bt * m_eff)
-    }
-
+impl ContactLaw {
     /// True when the rolling slot is active.
     pub fn has_rolling(&self) -> bool {
         self.mu_r > 0.0
@@ -422,13 +563,7 @@ impl LinearModel {
     /// Folds a spec into constants.
     pub fn new(spec: &ContactLawSpec) -> Self {
         let (kn, ks, mu) = (spec.kn(), spec.ks(), spec.mu());
-        let (an, bn, at, bt) = match spec.damping {
-            DampingSpec::None => (0.0, 0.0, 0.0, 0.0),
-            DampingSpec::CriticalRatio { normal, tangential } => {
-                (2.0 * normal * kn.sqrt(), 0.0, 2.0 * tangential * ks.sqrt(), 0.0)
-            }
-            DampingSpec::MassVelocity { gamma_n, gamma_t } => (0.0, gamma_n, 0.0, gamma_t),
-        };
+        let (an, bn, at, bt) = spec.damping.coefficients(kn, ks);
         let mu_r = match spec.rolling {
             RollingSpec::None => 0.0,
             RollingSpec::Linear { mu_r } => mu_r,
@@ -437,45 +572,44 @@ impl LinearModel {
             CohesionSpec::None => 0.0,
             CohesionSpec::ConstantPull { f0 } => f0,
         };
-        let cap_total = if spec.coulomb_cap == CoulombCap::Total { 1.0 } else { 0.0 };
-        let (kh, u_max, inv_uref, mindlin) = match spec.normal {
-            NormalSpec::Linear { .. } => (0.0, 0.0, 0.0, 0.0),
-            NormalSpec::Hertz { kn, overlap_ref, overlap_max, mindlin } => (
-                kn / overlap_ref.sqrt(),
-                overlap_max.unwrap_or(HERTZ_DEFAULT_MAX_FACTOR * overlap_ref),
-                1.0 / overlap_ref,
-                if mindlin { 1.0 } else { 0.0 },
-            ),
+        let cap_total = match spec.coulomb_cap {
+            CoulombCap::Total => 1.0,
+            CoulombCap::Elastic => 0.0,
         };
-        Self { kn, ks, mu, an, bn, at, bt, cap_total, mu_r, f0, kh, u_max, inv_uref, mindlin }
+        Self { kn, ks, mu, an, bn, at, bt, cap_total, mu_r, f0, normal: spec.normal.law() }
     }
 
-    /// True when the normal slot is the Hertz law.
-    pub fn is_hertz(&self) -> bool {
-        self.kh > 0.0
-    }
-
-    /// Hertz law at overlap `u > 0`: `(Fn elastic, tangent stiffness dFn/dUn, tangential scale
-    /// ks_eff/ks)`, continued linearly beyond `u_max`.
-    #[inline]
-    pub fn hertz_at(&self, u: Real) -> (Real, Real, Real) {
-        let ue = u.min(self.u_max);
-        let sq = ue.sqrt();
-        let kt = 1.5 * self.kh * sq;
-        let fe = self.kh * ue * sq + kt * (u - ue);
-        let s = if self.mindlin > 0.0 { (ue * self.inv_uref).sqrt() } else { 1.0 };
-        (fe, kt, s)
+    /// The Hertz spring, when the normal slot is one.
+    pub fn hertz(&self) -> Option<&HertzLaw> {
+        match &self.normal {
+            NormalLaw::Hertz(h) => Some(h),
+            NormalLaw::Linear => None,
+        }
     }
 }
 
-impl ContactModel for LinearModel {
+impl ContactModel for ContactLaw {
     fn from_spec(spec: &ContactLawSpec) -> Self {
         Self::new(spec)
     }
 
-    fn linear_kernel(&self) -> Option<LinearModel> {
+    fn linear_kernel(&self) -> Option<LinearKernel> {
         // the kernel has the linear spring only (s = 1) and no rolling slot
-        (!self.is_hertz() && !self.has_rolling()).then_some(*self)
+        let linear = match self.normal {
+            NormalLaw::Linear => true,
+            NormalLaw::Hertz(_) => false,
+        };
+        (linear && !self.has_rolling()).then_some(LinearKernel {
+            kn: self.kn,
+            ks: self.ks,
+            mu: self.mu,
+            an: self.an,
+            bn: self.bn,
+            at: self.at,
+            bt: self.bt,
+            cap_total: self.cap_total,
+            f0: self.f0,
+        })
     }
 
     #[inline(always)]
@@ -487,14 +621,15 @@ impl ContactModel for LinearModel {
         let sq = c.m_eff.sqrt();
         let mut cn = self.an * sq + self.bn * c.m_eff;
         let mut ct = self.at * sq + self.bt * c.m_eff;
-        let (fe, s) = if self.kh > 0.0 {
-            // Hertz: critical-ratio dashpots follow the local tangent stiffnesses.
-            let (fe, kt, s) = self.hertz_at(c.overlap);
-            cn = self.an * sq * (kt / self.kn).sqrt() + self.bn * c.m_eff;
-            ct = self.at * sq * s.sqrt() + self.bt * c.m_eff;
-            (fe, s)
-        } else {
-            (self.kn * c.overlap, 1.0)
+        let (fe, s) = match self.normal {
+            NormalLaw::Hertz(hz) => {
+                // Hertz: critical-ratio dashpots follow the local tangent stiffnesses.
+                let (fe, kt, s) = hz.at(c.overlap);
+                cn = self.an * sq * (kt / self.kn).sqrt() + self.bn * c.m_eff;
+                ct = self.at * sq * s.sqrt() + self.bt * c.m_eff;
+                (fe, s)
+            }
+            NormalLaw::Linear => (self.kn * c.overlap, 1.0),
         };
         let fd = -cn * c.vn;
         let fnorm = fe + fd - self.f0;
@@ -529,33 +664,29 @@ impl ContactModel for LinearModel {
         if overlap <= 0.0 {
             return 0.0;
         }
-        if self.kh > 0.0 {
+        match self.normal {
             // ∫ Fn dUn of the Hertz law (and its linear continuation), plus ½·ks_eff·ξ².
-            let ue = overlap.min(self.u_max);
-            let sq = ue.sqrt();
-            let x = overlap - ue;
-            let en = 0.4 * self.kh * ue * ue * sq + self.kh * ue * sq * x + 0.75 * self.kh * sq * x * x;
-            let (_, _, s) = self.hertz_at(overlap);
-            return en + 0.5 * s * h.fs * h.fs / self.ks;
+            NormalLaw::Hertz(hz) => {
+                let (_, _, s) = hz.at(overlap);
+                hz.normal_energy(overlap) + 0.5 * s * h.fs * h.fs / self.ks
+            }
+            NormalLaw::Linear => 0.5 * self.kn * overlap * overlap + 0.5 * h.fs * h.fs / self.ks,
         }
-        0.5 * self.kn * overlap * overlap + 0.5 * h.fs * h.fs / self.ks
     }
 
     /// The largest tangent normal stiffness at any overlap: kn, or `1.5·k_h·sqrt(U_max)` for Hertz.
     fn normal_stiffness(&self) -> Real {
-        if self.kh > 0.0 {
-            1.5 * self.kh * self.u_max.sqrt()
-        } else {
-            self.kn
+        match self.normal {
+            NormalLaw::Hertz(hz) => hz.stiffness_bound(),
+            NormalLaw::Linear => self.kn,
         }
     }
 
     /// The largest tangential stiffness at any overlap: ks, or `ks·sqrt(U_max/U_ref)` (Mindlin).
     fn shear_stiffness(&self) -> Real {
-        if self.kh > 0.0 && self.mindlin > 0.0 {
-            self.ks * (self.u_max * self.inv_uref).sqrt()
-        } else {
-            self.ks
+        match self.normal {
+            NormalLaw::Hertz(hz) if hz.mindlin => self.ks * hz.shear_scale_bound(),
+            NormalLaw::Hertz(_) | NormalLaw::Linear => self.ks,
         }
     }
 }
@@ -628,10 +759,11 @@ mod tests {
 
     /// Two equal disks colliding head on, integrated by velocity Verlet with the law itself:
     /// returns (contact time, |restitution|, largest relative energy drift during the contact).
-    fn collide(law: &LinearModel, v: Real) -> (Real, Real, Real) {
+    fn collide(law: &ContactLaw, v: Real) -> (Real, Real, Real) {
         let (m, r) = (4.58e-3, 3e-3);
         let m_eff = 0.5 * m;
-        let (kh, u_max) = (law.kh, law.u_max);
+        let hz = *law.hertz().expect("a Hertz law");
+        let (kh, u_max) = (hz.kh, hz.u_max);
         // analytic Hertz contact time, for the step
         let dmax = (1.25 * m_eff * v * v / kh).powf(0.4);
         assert!(dmax < u_max, "the test must stay in the Hertz range");
@@ -681,7 +813,7 @@ mod tests {
         for v in [0.05, 0.2, 0.8] {
             let (tc, e, drift) = collide(&law, v);
             // t_c = 2·δmax/v·∫0^1 (1 − x^2.5)^-1/2 dx = 2.9432·δmax/v, δmax = (5 m v²/(4 k_h))^0.4
-            let analytic = 2.94325 * (1.25 * m_eff * v * v / law.kh).powf(0.4) / v;
+            let analytic = 2.94325 * (1.25 * m_eff * v * v / law.hertz().expect("a Hertz law").kh).powf(0.4) / v;
             assert!((tc / analytic - 1.0).abs() < 2e-3, "v {v}: t_c {tc:.4e} vs {analytic:.4e}");
             assert!((e - 1.0).abs() < 1e-4, "restitution {e} at v {v}");
             assert!(drift < 1e-5, "energy drift {drift:.2e} at v {v}");
@@ -696,15 +828,15 @@ mod tests {
     fn hertz_secant_at_reference_and_linear_continuation() {
         let s = ContactLawSpec { normal: NormalSpec::hertz(1e7, 1e-5), ..ContactLawSpec::default() };
         let m = s.build();
-        let (fe, kt, sc) = m.hertz_at(1e-5);
+        let (fe, kt, sc) = m.hertz().expect("a Hertz law").at(1e-5);
         assert!((fe / 1e-5 - 1e7).abs() < 1e-3, "secant {}", fe / 1e-5);
         assert!((kt - 1.5e7).abs() < 1e-3 && (sc - 1.0).abs() < 1e-12);
         // half the reference overlap: force (1/2)^1.5 of the reference force
-        let (fh, _, sh) = m.hertz_at(5e-6);
+        let (fh, _, sh) = m.hertz().expect("a Hertz law").at(5e-6);
         assert!((fh / 100.0 - 0.5f64.powf(1.5)).abs() < 1e-12 && (sh - 0.5f64.sqrt()).abs() < 1e-12);
         // beyond U_max = 4e-5 the force grows linearly with the tangent stiffness at U_max
-        let (f1, k1, _) = m.hertz_at(4e-5);
-        let (f2, k2, s2) = m.hertz_at(6e-5);
+        let (f1, k1, _) = m.hertz().expect("a Hertz law").at(4e-5);
+        let (f2, k2, s2) = m.hertz().expect("a Hertz law").at(6e-5);
         assert!((k1 - k2).abs() < 1e-6 && ((f2 - f1) / 2e-5 - k1).abs() < 1e-3 * k1 && (s2 - 2.0).abs() < 1e-12);
         assert_eq!(s.kn(), 1e7);
         assert!((s.max_normal_stiffness() - 3e7).abs() < 1e-3);
@@ -722,9 +854,9 @@ mod tests {
             let mut u: Real = 1e-10;
             while u < 1e-3 {
                 let du = u * 1e-6;
-                let k = (m.hertz_at(u + du).0 - m.hertz_at(u).0) / du;
+                let k = (m.hertz().expect("a Hertz law").at(u + du).0 - m.hertz().expect("a Hertz law").at(u).0) / du;
                 assert!(k <= kn_max * (1.0 + 1e-5), "tangent {k:.4e} > bound {kn_max:.4e} at {u:.2e}");
-                assert!(m.ks * m.hertz_at(u).2 <= ks_max * (1.0 + 1e-12));
+                assert!(m.ks * m.hertz().expect("a Hertz law").at(u).2 <= ks_max * (1.0 + 1e-12));
                 u *= 1.05;
             }
         }
@@ -748,7 +880,7 @@ mod tests {
         let mut h = History::default();
         for _ in 0..10_000 {
             let o = m.force(&input(2.5e-6, 0.0, 1e-1), &mut h, dt);
-            assert!(o.ft.abs() <= 0.5 * m.hertz_at(2.5e-6).0 * (1.0 + 1e-12));
+            assert!(o.ft.abs() <= 0.5 * m.hertz().expect("a Hertz law").at(2.5e-6).0 * (1.0 + 1e-12));
         }
     }
 
@@ -811,7 +943,7 @@ mod tests {
                     prop_assert_eq!(o, ContactOutput::default());
                     prop_assert_eq!(h, History::default());
                 } else {
-                    let (fe, kt, _) = m.hertz_at(ov);
+                    let (fe, kt, _) = m.hertz().expect("a Hertz law").at(ov);
                     let fd = -2.0 * beta * (c.m_eff * kt).sqrt() * vn;
                     let fcap = if total { (fe + fd).abs() } else { fe };
                     prop_assert!(o.ft.abs() <= mu * (fcap * (1.0 + 1e-9) + 1e-12 * (fe.abs() + fd.abs())) + 1e-300);

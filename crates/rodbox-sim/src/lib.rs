@@ -34,4 +34,4 @@ pub use world::PairKernels;
 pub use world::{SimError, WallContactRecord, World};
 
 /// The engine with the paper's linear law (the only law so far).
-pub type Simulation = World<rodbox_contact::LinearModel>;
+pub type Simulation = World<rodbox_contact::ContactLaw>;

@@ -1,7 +1,7 @@
 //! The world: particles, walls, contact lists and the time step.
 
 use crate::spec::SimSpec;
-use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, History, LinearModel};
+use rodbox_contact::{ContactInput, ContactLawSpec, ContactModel, History, LinearKernel};
 use rodbox_core::grid::{CellGrid, PairList};
 use rodbox_core::{Disk, InputError, Particles, Real, Vec2};
 use rodbox_walls::{closest_point, Wall, WallSpec};
@@ -25,11 +25,11 @@ fn chunk_len(n: usize, min: usize) -> usize {
     n.div_ceil(parts).div_ceil(8) * 8
 }
 
-/// The law of the vectorised pair kernel: `rodbox_contact::LinearModel` itself (its public
-/// constants), whose `force` the kernel mirrors operation by operation (checked bitwise in the
-/// tests). A run takes this kernel when its law's [`ContactModel::linear_kernel`] says so; other
-/// laws (Hertz, rolling resistance, any new law) take the generic path.
-type FastLinear = LinearModel;
+/// The constants of the vectorised pair kernel, which mirrors `ContactLaw::force` on the linear
+/// spring operation by operation (checked bitwise in the tests). A run takes this kernel when its
+/// law's [`ContactModel::linear_kernel`] says so; other laws (Hertz, rolling resistance, any new
+/// law) take the generic path.
+type FastLinear = LinearKernel;
 
 /// A run that cannot go on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -1451,8 +1451,8 @@ struct PairData<'a> {
 /// Zen, microcode-mitigated on Intel Skylake to Ice Lake) plain loads and shuffles are several
 /// times faster. Indices are clamped with `min(n - 1)` (a no-op for valid lists) so that the
 /// bounds checks fold away without `unsafe`. The same operations in the same order as
-/// `LinearModel::force` with `s = 1` and no rolling slot (no FMA contraction, no reassociation),
-/// so bitwise the same results as [`generic_pairs`] with `LinearModel`.
+/// `ContactLaw::force` with `s = 1` and no rolling slot (no FMA contraction, no reassociation),
+/// so bitwise the same results as [`generic_pairs`] with `ContactLaw`.
 fn fast_pairs(
     f: &FastLinear,
     st: &[[Real; 4]],
@@ -1607,7 +1607,7 @@ fn linear_lanes(
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use rodbox_contact::{CohesionSpec, CoulombCap, DampingSpec, RollingSpec};
+    use rodbox_contact::{CohesionSpec, ContactLaw, CoulombCap, DampingSpec, RollingSpec};
 
     fn laws() -> Vec<ContactLawSpec> {
         let mut v = Vec::new();
@@ -1629,7 +1629,7 @@ mod tests {
     }
 
     proptest! {
-        /// The vectorised kernel gives the same bits as the generic kernel with `LinearModel`.
+        /// The vectorised kernel gives the same bits as the generic kernel with `ContactLaw`.
         #[test]
         fn fast_kernel_equals_generic_bitwise(
             pts in proptest::collection::vec((-4e-3f64..4e-3, -4e-3f64..4e-3, -1.0f64..1.0, -1.0f64..1.0, -100.0f64..100.0, 2e-3f64..4e-3), 2..12),
@@ -1643,8 +1643,8 @@ mod tests {
             let m = pi.len();
             let meff: Vec<Real> = (0..m).map(|k| 1.0 / (p.inv_mass[pi[k] as usize] + p.inv_mass[pj[k] as usize])).collect();
             for spec in laws() {
-                let f = LinearModel::new(&spec).linear_kernel().expect("fast law");
-                let law = LinearModel::new(&spec);
+                let f = ContactLaw::new(&spec).linear_kernel().expect("fast law");
+                let law = ContactLaw::new(&spec);
                 let (cn, ct): (Vec<Real>, Vec<Real>) = meff.iter().map(|&me| f.damping_coefficients(me)).unzip();
                 let h0: Vec<History> = (0..m).map(|k| History { fs: fs * (k as Real - 2.0), mr: 0.0 }).collect();
                 let mut ha = h0.clone();
@@ -1672,10 +1672,10 @@ mod tests {
     fn hertz_and_rolling_resistance_take_the_generic_path() {
         let mut l = ContactLawSpec::default();
         l.rolling = RollingSpec::Linear { mu_r: 0.1 };
-        assert!(LinearModel::new(&l).linear_kernel().is_none());
-        assert!(LinearModel::new(&ContactLawSpec::default()).linear_kernel().is_some());
+        assert!(ContactLaw::new(&l).linear_kernel().is_none());
+        assert!(ContactLaw::new(&ContactLawSpec::default()).linear_kernel().is_some());
         let mut hertz = ContactLawSpec::default();
         hertz.normal = rodbox_contact::NormalSpec::hertz(10.35e6, 1e-4);
-        assert!(LinearModel::new(&hertz).linear_kernel().is_none());
+        assert!(ContactLaw::new(&hertz).linear_kernel().is_none());
     }
 }
