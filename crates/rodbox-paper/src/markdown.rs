@@ -208,7 +208,7 @@ fn wedge_section(p: &Paper, figures: &[Figure], md: &mut String) {
     md.push_str(
         "From the rods' displacement field between rest and each branch's peak (the packing study's first random run): in each of ten horizontal slices, where the rods' motion in the wall's direction falls to half the wall's, and the straight line through those crossings (a planar band needs four crossings and R² ≥ 0.6).\n\n",
     );
-    md.push_str("| branch | \\|dH/H\\| at the peak | detected inclination | R² | surface reaches the top at (× H from the wall) | Coulomb 45° ± φ/2, φ 45.9° | at the element test's φ |\n|---|---|---|---|---|---|---|\n");
+    md.push_str("| branch | \\|dH/H\\| at the peak | detected inclination | R² | surface at the base / at the top (× H from the wall) | Coulomb 45° ± φ/2, φ 45.9° | at the element test's φ |\n|---|---|---|---|---|---|---|\n");
     for w in &p.wedges {
         let _ = writeln!(
             md,
@@ -217,7 +217,10 @@ fn wedge_section(p: &Paper, figures: &[Figure], md: &mut String) {
             w.ratio_at_peak,
             w.inclination_deg.map_or("no planar band".into(), |t| format!("{t:.1}°")),
             w.r2.map_or("-".into(), |r| format!("{r:.2}")),
-            w.surface_distance_ratio.map_or("-".into(), |s| format!("{s:.2}")),
+            match (w.base_distance_ratio, w.surface_distance_ratio) {
+                (Some(b), Some(t)) => format!("{b:.2} / {t:.2}"),
+                _ => "-".into(),
+            },
             w.coulomb_deg,
             w.coulomb_element_deg.map_or("-".into(), |t| format!("{t:.1}°")),
         );
@@ -233,7 +236,7 @@ pub fn markdown(p: &Paper, figures: &[Figure], prov: &Provenance) -> String {
     let mut md = String::from("# rodbox reproduces the paper, figure by figure\n\n");
     let _ = writeln!(
         md,
-        "Made by `{}` at commit `{}` on {} in {:.0} s ({}). Paper: *lateral earth pressure of rod assemblies, PFC2D* (`shared/paper/lateral-earth-pressure-dem.txt`).\n",
+        "Made by `{}` at commit `{}` on {} in {:.0} s of wall-clock for this invocation (runs and scenarios read back from an earlier invocation of the same plan are not counted; each run's own time is in its `result.json`) ({}). Paper: *lateral earth pressure of rod assemblies, PFC2D* (`shared/paper/lateral-earth-pressure-dem.txt`).\n",
         prov.command,
         prov.commit,
         prov.machine,

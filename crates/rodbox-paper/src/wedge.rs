@@ -82,6 +82,11 @@ pub struct Wedge {
     pub r2: Option<Real>,
     /// Where the surface reaches the top: distance from the wall over H.
     pub surface_distance_ratio: Option<Real>,
+    /// Where the surface meets the base: distance from the wall over H (0 for a plane through
+    /// the wall's toe, as Coulomb's; a band that starts away from the toe is a diffuse decay of
+    /// the motion rather than a wedge sliding on a plane from the toe).
+    #[serde(default)]
+    pub base_distance_ratio: Option<Real>,
     /// Coulomb's inclination at the paper's φ (45° ± φ/2).
     pub coulomb_deg: Real,
     /// Coulomb's inclination at the element test's φ, when it ran.
@@ -156,6 +161,7 @@ pub fn detect(input: &WedgeInput, phi_paper_deg: Real, phi_element_deg: Option<R
         inclination_deg: planar.map(|f| f.1.atan().to_degrees()),
         r2: fit.map(|f| f.2),
         surface_distance_ratio: planar.map(|(a, b, _)| (h - a) / b / h),
+        base_distance_ratio: planar.map(|(a, b, _)| -a / b / h),
         crossings,
         coulomb_deg: coulomb_inclination_deg(active, phi_paper_deg),
         coulomb_element_deg: phi_element_deg.map(|p| coulomb_inclination_deg(active, p)),
@@ -267,20 +273,22 @@ pub fn picture_svg(input: &WedgeInput, wedge: &Wedge) -> String {
         sy(0.0),
         sy(h_m)
     );
-    let surface = |deg: Real, style: &str| {
-        let run = input.height_m / deg.to_radians().tan();
+    // Coulomb's plane runs from the wall's toe; the detected one along its fitted line.
+    let line = |(s0, s1): (Real, Real), style: &str| {
         format!(
             r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" {style}/>"#,
-            sx(input.width_m),
+            sx(input.width_m - s0),
             sy(0.0),
-            sx(input.width_m - run),
+            sx(input.width_m - s1),
             sy(input.height_m)
         )
     };
+    let coulomb_run = input.height_m / wedge.coulomb_deg.to_radians().tan();
     let _ =
-        writeln!(o, "{}", surface(wedge.coulomb_deg, r##"stroke="#000000" stroke-width="2" stroke-dasharray="8 5""##));
-    if let Some(t) = wedge.inclination_deg {
-        let _ = writeln!(o, "{}", surface(t, r##"stroke="#D55E00" stroke-width="3""##));
+        writeln!(o, "{}", line((0.0, coulomb_run), r##"stroke="#000000" stroke-width="2" stroke-dasharray="8 5""##));
+    if let (Some(base), Some(top)) = (wedge.base_distance_ratio, wedge.surface_distance_ratio) {
+        let h = input.height_m;
+        let _ = writeln!(o, "{}", line((base * h, top * h), r##"stroke="#D55E00" stroke-width="3""##));
     }
     for &(s, y) in &wedge.crossings {
         let _ = writeln!(
@@ -372,6 +380,9 @@ mod tests {
             let t = w.inclination_deg.unwrap_or_else(|| panic!("no band found for {deg}°: {w:?}"));
             assert!((t - deg).abs() < 2.5, "planted {deg}°, found {t:.2}°");
             assert!(w.r2.unwrap() > 0.95);
+            // planted through the wall's toe: the fitted surface meets the base near the wall
+            let base = w.base_distance_ratio.expect("a base distance with the band");
+            assert!(base.abs() < 0.25, "planted from the toe, base at {base:.3} H");
         }
     }
 
@@ -418,5 +429,21 @@ mod tests {
         let svg = picture_svg(&s, &w);
         assert_eq!(svg.matches("<circle").count(), s.peak.x.len() + w.crossings.len());
         assert!(svg.contains("stroke-dasharray") && svg.contains("#D55E00"));
+        // the drawn surface is the fitted line: every crossing lies close to it on screen
+        let red = svg.lines().find(|l| l.starts_with("<line") && l.contains("#D55E00")).expect("the detected surface");
+        let num = |k: &str| -> Real {
+            let a = red.find(&format!(" {k}=\"")).unwrap() + k.len() + 3;
+            red[a..a + red[a..].find('"').unwrap()].parse().unwrap()
+        };
+        let (x1, y1, x2, y2) = (num("x1"), num("y1"), num("x2"), num("y2"));
+        for c in svg.lines().filter(|l| l.starts_with("<circle") && l.contains("#D55E00")) {
+            let get = |k: &str| -> Real {
+                let a = c.find(&format!(" {k}=\"")).unwrap() + k.len() + 3;
+                c[a..a + c[a..].find('"').unwrap()].parse().unwrap()
+            };
+            let (px, py) = (get("cx"), get("cy"));
+            let dist = ((x2 - x1) * (y1 - py) - (x1 - px) * (y2 - y1)).abs() / (x2 - x1).hypot(y2 - y1);
+            assert!(dist < 15.0, "crossing ({px}, {py}) is {dist:.1} px off the drawn surface");
+        }
     }
 }
