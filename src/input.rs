@@ -2,7 +2,7 @@
 //! resolved relative to the file.
 
 use anyhow::{Context, Result};
-use rodbox_scenarios::ScenarioSpec;
+use rodbox_scenarios::{Scenario, ScenarioSpec};
 use std::path::Path;
 
 /// Reads and validates a scenario file. A wall test may name a CSV of imaged rods

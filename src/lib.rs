@@ -10,7 +10,6 @@ pub mod input;
 pub mod output;
 pub mod paper;
 pub mod png;
-pub mod shear_report;
 pub mod slurm;
 pub mod study_run;
 pub mod vtk;

@@ -17,7 +17,7 @@ use rodbox_paper::{Paper, PaperData, ShearData, StudyData};
 use rodbox_scenarios::biaxial::{BiaxialResult, BiaxialSpec};
 use rodbox_scenarios::direct_shear::DirectShearResult;
 use rodbox_scenarios::wall::{Branch, WallTestResult};
-use rodbox_scenarios::{Control, ScenarioResult, ScenarioSpec};
+use rodbox_scenarios::{Outcome, RunControl, Scenario, ScenarioResult, ScenarioSpec};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -68,22 +68,17 @@ fn cached<S: Serialize, R: DeserializeOwned>(dir: &Path, spec: &S, partial: impl
     (!partial(&r)).then_some(r)
 }
 
-fn run_scenario(dir: &Path, spec: ScenarioSpec, ctl: &Control) -> Result<ScenarioResult> {
+fn run_scenario(dir: &Path, spec: ScenarioSpec, ctl: &RunControl) -> Result<ScenarioResult> {
     std::fs::create_dir_all(dir)?;
     let res = spec.run(ctl)?;
     write_scenario(dir, &res)?;
     if !res.partial() {
-        let json = match &spec {
-            ScenarioSpec::DirectShear(s) => serde_json::to_string_pretty(s)?,
-            ScenarioSpec::Biaxial(s) => serde_json::to_string_pretty(s)?,
-            ScenarioSpec::RetainingWall(s) => serde_json::to_string_pretty(s)?,
-        };
-        write_atomic(&dir.join("spec.json"), &json)?;
+        write_atomic(&dir.join("spec.json"), &spec.spec_json()?)?;
     }
     Ok(res)
 }
 
-fn shear(case: &ShearCase, out: &Path, ctl: &Control, quiet: bool) -> Result<Option<DirectShearResult>> {
+fn shear(case: &ShearCase, out: &Path, ctl: &RunControl, quiet: bool) -> Result<Option<DirectShearResult>> {
     let dir = out.join("shear").join(&case.name);
     if let Some(r) = cached::<_, DirectShearResult>(&dir, &case.spec, |r| r.partial) {
         return Ok(Some(r));
@@ -108,7 +103,7 @@ fn shear(case: &ShearCase, out: &Path, ctl: &Control, quiet: bool) -> Result<Opt
     Ok((!r.partial).then_some(r))
 }
 
-fn biaxial(spec: &BiaxialSpec, out: &Path, ctl: &Control) -> Result<Option<BiaxialResult>> {
+fn biaxial(spec: &BiaxialSpec, out: &Path, ctl: &RunControl) -> Result<Option<BiaxialResult>> {
     let dir = out.join("biaxial");
     if let Some(r) = cached::<_, BiaxialResult>(&dir, spec, |_| false) {
         return Ok(Some(r));
@@ -118,13 +113,9 @@ fn biaxial(spec: &BiaxialSpec, out: &Path, ctl: &Control) -> Result<Option<Biaxi
     }
     let res = run_scenario(&dir, ScenarioSpec::Biaxial(spec.clone()), ctl).context("biaxial element test")?;
     Ok(match res {
-        ScenarioResult::Biaxial(r) if !res_partial(&r) => Some(r),
+        ScenarioResult::Biaxial(r) if !r.partial() => Some(r),
         _ => None,
     })
-}
-
-fn res_partial(r: &BiaxialResult) -> bool {
-    ScenarioResult::Biaxial(r.clone()).partial()
 }
 
 /// True when `lmp` (LAMMPS) runs.
@@ -182,7 +173,7 @@ fn lammps_peaks(case: &ShearCase, dir: &Path) -> Result<Vec<(f64, f64)>> {
     Ok(out)
 }
 
-fn run_shear(plan: &PaperPlan, opts: &Options, ctl: &Control) -> Result<Vec<ShearData>> {
+fn run_shear(plan: &PaperPlan, opts: &Options, ctl: &RunControl) -> Result<Vec<ShearData>> {
     let mut out = Vec::new();
     for case in &plan.shear {
         let result = shear(case, &opts.out, ctl, opts.quiet)?;
@@ -225,7 +216,7 @@ fn wedge_input(b: &Branch, kept: &[Rods], at_rest: &Rods, r: &WallTestResult) ->
 }
 
 /// Runs the wedge's wall test with an observer that keeps the rods, or reads `wedge/` back.
-fn wedges(plan: &PaperPlan, out: &Path, ctl: &Control) -> Result<Vec<WedgeInput>> {
+fn wedges(plan: &PaperPlan, out: &Path, ctl: &RunControl) -> Result<Vec<WedgeInput>> {
     let Some(spec) = &plan.wedge else { return Ok(Vec::new()) };
     let dir = out.join("wedge");
     let want = serde_json::to_string_pretty(spec)?;
@@ -248,7 +239,7 @@ fn wedges(plan: &PaperPlan, out: &Path, ctl: &Control) -> Result<Vec<WedgeInput>
             _ => {}
         }
     });
-    let c = Control { observer: Some(observer), ..ctl.clone() };
+    let c = RunControl { observer: Some(observer), ..ctl.clone() };
     let r = rodbox_scenarios::wall::run(spec, &c).context("the failure-wedge wall test")?;
     if r.partial {
         return Ok(Vec::new());
@@ -266,7 +257,7 @@ fn wedges(plan: &PaperPlan, out: &Path, ctl: &Control) -> Result<Vec<WedgeInput>
     Ok(inputs)
 }
 
-fn run_studies(plan: &PaperPlan, opts: &Options, ctl: &Control) -> Result<Vec<StudyData>> {
+fn run_studies(plan: &PaperPlan, opts: &Options, ctl: &RunControl) -> Result<Vec<StudyData>> {
     let mut out = Vec::new();
     for s in &plan.studies {
         let dir = opts.out.join(&s.spec.name);
@@ -286,7 +277,7 @@ fn run_studies(plan: &PaperPlan, opts: &Options, ctl: &Control) -> Result<Vec<St
 pub fn run_paper(
     plan: &PaperPlan,
     opts: &Options,
-    ctl: &Control,
+    ctl: &RunControl,
     prov: &rodbox_paper::Provenance,
     started: std::time::Instant,
 ) -> Result<Paper> {

@@ -290,35 +290,9 @@ fn absolute(p: &Path) -> Result<PathBuf> {
 /// `rodbox study submit STUDY --slurm …`: writes the study folder and submits the array and
 /// aggregate jobs (or, with `--dry-run`, prints what it would submit).
 pub fn submit(study: &StudySpec, out: &Path, a: &SlurmArgs) -> Result<()> {
-    if !a.slurm {
-        bail!("`rodbox study submit` needs a scheduler: add --slurm (the only one supported)");
-    }
-    if a.cpus_per_task == 0 {
-        bail!("--cpus-per-task must be at least 1");
-    }
-    if a.max_parallel == Some(0) {
-        bail!("--max-parallel must be at least 1");
-    }
+    check_args(a)?;
     let runs = rodbox_study::plan(study)?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let dir = absolute(out)?;
-    let dir = dir.canonicalize().unwrap_or(dir);
-    if dir.to_string_lossy().chars().any(char::is_whitespace) {
-        bail!("{}: #SBATCH lines cannot hold a path with spaces; use another --out", dir.display());
-    }
-    let l = Layout { dir };
-    // the folder may hold only this study
-    if let Ok(text) = std::fs::read_to_string(l.spec()) {
-        let old: StudySpec = serde_json::from_str(&text)
-            .with_context(|| format!("{} is not a study spec; use another --out", l.spec().display()))?;
-        if &old != study {
-            bail!(
-                "{} holds another study (`{}`; --quick differs, or the study file changed); use another --out",
-                l.dir.display(),
-                old.name
-            );
-        }
-    }
+    let l = open_folder(study, out)?;
     let finished: Vec<bool> = runs.iter().map(|r| study_run::read_result(&l.dir, &r.key).is_some()).collect();
     let n_done = finished.iter().filter(|&&f| f).count();
     let subs = read_submissions(&l);
@@ -337,19 +311,7 @@ pub fn submit(study: &StudySpec, out: &Path, a: &SlurmArgs) -> Result<()> {
 
     let exe = std::env::current_exe().context("locating the rodbox executable")?;
     let exe = exe.canonicalize().unwrap_or(exe);
-    std::fs::create_dir_all(l.logs()).with_context(|| format!("creating {}", l.logs().display()))?;
-    crate::output::write_atomic(&l.spec(), &serde_json::to_string_pretty(study)?)?;
-    let mut plan = String::new();
-    for r in &runs {
-        plan.push_str(&serde_json::to_string(r)?);
-        plan.push('\n');
-    }
-    crate::output::write_atomic(&l.plan(), &plan)?;
-    let array = array_script(study, &l, &exe, a);
-    let aggregate = aggregate_script(study, &l, &exe, a);
-    crate::output::write_atomic(&l.array_script(), &array)?;
-    crate::output::write_atomic(&l.aggregate_script(), &aggregate)?;
-
+    let (array, aggregate) = write_study_files(study, &l, &runs, &exe, a)?;
     println!(
         "{}: {} runs planned, {n_done} finished, {} queued or running, {} to submit",
         study.name,
@@ -385,70 +347,161 @@ pub fn submit(study: &StudySpec, out: &Path, a: &SlurmArgs) -> Result<()> {
         );
         return Ok(());
     }
-    let array_cmd: Vec<String> = vec![
-        "sbatch".into(),
-        "--parsable".into(),
-        format!("--array={}", array_spec(&todo, a.max_parallel)),
-        l.array_script().to_string_lossy().into_owned(),
-    ];
-    let dep = |array_job: Option<&str>| -> String {
-        let mut ids: Vec<&str> = active_arrays.iter().map(String::as_str).collect();
-        ids.extend(array_job);
-        format!("--dependency=afterany:{}", ids.join(":"))
-    };
-    let agg_cmd = |array_job: Option<&str>| -> Vec<String> {
-        vec!["sbatch".into(), "--parsable".into(), dep(array_job), l.aggregate_script().to_string_lossy().into_owned()]
-    };
-    let show = |c: &[String]| c.iter().map(|x| shell_quote(x)).collect::<Vec<_>>().join(" ");
+    let jobs = Jobs { l: &l, todo: &todo, active_arrays: &active_arrays, stale_aggregates: &stale_aggregates };
     if a.dry_run {
+        jobs.show(&array, &aggregate, a);
+        return Ok(());
+    }
+    jobs.submit(a)
+}
+
+/// Refuses flags that cannot make a submission.
+fn check_args(a: &SlurmArgs) -> Result<()> {
+    if !a.slurm {
+        bail!("`rodbox study submit` needs a scheduler: add --slurm (the only one supported)");
+    }
+    if a.cpus_per_task == 0 {
+        bail!("--cpus-per-task must be at least 1");
+    }
+    if a.max_parallel == Some(0) {
+        bail!("--max-parallel must be at least 1");
+    }
+    Ok(())
+}
+
+/// The study folder (created, absolute), refused when its path has spaces or it holds another
+/// study.
+fn open_folder(study: &StudySpec, out: &Path) -> Result<Layout> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let dir = absolute(out)?;
+    let dir = dir.canonicalize().unwrap_or(dir);
+    if dir.to_string_lossy().chars().any(char::is_whitespace) {
+        bail!("{}: #SBATCH lines cannot hold a path with spaces; use another --out", dir.display());
+    }
+    let l = Layout { dir };
+    // the folder may hold only this study
+    if let Ok(text) = std::fs::read_to_string(l.spec()) {
+        let old: StudySpec = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a study spec; use another --out", l.spec().display()))?;
+        if &old != study {
+            bail!(
+                "{} holds another study (`{}`; --quick differs, or the study file changed); use another --out",
+                l.dir.display(),
+                old.name
+            );
+        }
+    }
+    Ok(l)
+}
+
+/// Writes the study spec, the plan and the two job scripts into the folder; returns the scripts.
+fn write_study_files(
+    study: &StudySpec,
+    l: &Layout,
+    runs: &[rodbox_study::RunSpec],
+    exe: &Path,
+    a: &SlurmArgs,
+) -> Result<(String, String)> {
+    std::fs::create_dir_all(l.logs()).with_context(|| format!("creating {}", l.logs().display()))?;
+    crate::output::write_atomic(&l.spec(), &serde_json::to_string_pretty(study)?)?;
+    let mut plan = String::new();
+    for r in runs {
+        plan.push_str(&serde_json::to_string(r)?);
+        plan.push('\n');
+    }
+    crate::output::write_atomic(&l.plan(), &plan)?;
+    let array = array_script(study, l, exe, a);
+    let aggregate = aggregate_script(study, l, exe, a);
+    crate::output::write_atomic(&l.array_script(), &array)?;
+    crate::output::write_atomic(&l.aggregate_script(), &aggregate)?;
+    Ok((array, aggregate))
+}
+
+/// What a submission submits: the missing runs as an array job and an aggregate job after it
+/// (and after the array jobs still queued), superseding the waiting aggregate jobs.
+struct Jobs<'a> {
+    l: &'a Layout,
+    todo: &'a [usize],
+    active_arrays: &'a [String],
+    stale_aggregates: &'a [String],
+}
+
+impl Jobs<'_> {
+    fn array_cmd(&self, a: &SlurmArgs) -> Vec<String> {
+        vec![
+            "sbatch".into(),
+            "--parsable".into(),
+            format!("--array={}", array_spec(self.todo, a.max_parallel)),
+            self.l.array_script().to_string_lossy().into_owned(),
+        ]
+    }
+
+    fn agg_cmd(&self, array_job: Option<&str>) -> Vec<String> {
+        let mut ids: Vec<&str> = self.active_arrays.iter().map(String::as_str).collect();
+        ids.extend(array_job);
+        let dep = format!("--dependency=afterany:{}", ids.join(":"));
+        vec!["sbatch".into(), "--parsable".into(), dep, self.l.aggregate_script().to_string_lossy().into_owned()]
+    }
+
+    /// `--dry-run`: prints the scripts and the commands it would run.
+    fn show(&self, array: &str, aggregate: &str, a: &SlurmArgs) {
+        let (l, todo) = (self.l, self.todo);
+        let show = |c: &[String]| c.iter().map(|x| shell_quote(x)).collect::<Vec<_>>().join(" ");
         println!("--- {} ---\n{array}", l.array_script().display());
         println!("--- {} ---\n{aggregate}", l.aggregate_script().display());
         println!("dry run: nothing submitted; the files above are written. Would run:");
-        for j in &stale_aggregates {
+        for j in self.stale_aggregates {
             println!("  scancel {j}    # superseded aggregate job");
         }
         if !todo.is_empty() {
-            println!("  {}    # prints ARRAY_JOB_ID", show(&array_cmd));
-            println!("  {}", show(&agg_cmd(Some("ARRAY_JOB_ID"))));
+            println!("  {}    # prints ARRAY_JOB_ID", show(&self.array_cmd(a)));
+            println!("  {}", show(&self.agg_cmd(Some("ARRAY_JOB_ID"))));
         } else {
-            println!("  {}", show(&agg_cmd(None)));
-        }
-        return Ok(());
-    }
-    for j in &stale_aggregates {
-        if let Err(e) = slurm_cmd("scancel", &[j]) {
-            eprintln!("warning: could not cancel the superseded aggregate job {j}: {e:#}");
+            println!("  {}", show(&self.agg_cmd(None)));
         }
     }
-    let array_job = if todo.is_empty() {
-        None
-    } else {
-        let args: Vec<&str> = array_cmd[1..].iter().map(String::as_str).collect();
-        Some(parse_job_id(&slurm_cmd("sbatch", &args)?)?)
-    };
-    let ac = agg_cmd(array_job.as_deref());
-    let args: Vec<&str> = ac[1..].iter().map(String::as_str).collect();
-    let agg = slurm_cmd("sbatch", &args).and_then(|o| parse_job_id(&o));
-    let sub = Submission {
-        array_job: array_job.clone().unwrap_or_default(),
-        aggregate_job: agg.as_ref().cloned().unwrap_or_default(),
-        indices: todo.clone(),
-        submitted_unix: now_unix(),
-    };
-    append_submission(&l, &sub)?;
-    let agg = agg.context(
-        "the array job is submitted, but not the aggregate job; run `rodbox study aggregate DIR` once it is done",
-    )?;
-    match &array_job {
-        Some(j) => println!(
-            "submitted array job {j} ({} run(s), --array={}) and aggregate job {agg}; watch with `rodbox study status {}`",
-            todo.len(),
-            array_spec(&todo, a.max_parallel),
-            l.dir.display()
-        ),
-        None => println!("submitted aggregate job {agg} after the queued array job(s) {}", active_arrays.join(", ")),
+
+    /// Cancels the superseded aggregate jobs, submits, and records the submission.
+    fn submit(&self, a: &SlurmArgs) -> Result<()> {
+        let (l, todo, active_arrays) = (self.l, self.todo, self.active_arrays);
+        for j in self.stale_aggregates {
+            if let Err(e) = slurm_cmd("scancel", &[j]) {
+                eprintln!("warning: could not cancel the superseded aggregate job {j}: {e:#}");
+            }
+        }
+        let array_job = if todo.is_empty() {
+            None
+        } else {
+            let array_cmd = self.array_cmd(a);
+            let args: Vec<&str> = array_cmd[1..].iter().map(String::as_str).collect();
+            Some(parse_job_id(&slurm_cmd("sbatch", &args)?)?)
+        };
+        let ac = self.agg_cmd(array_job.as_deref());
+        let args: Vec<&str> = ac[1..].iter().map(String::as_str).collect();
+        let agg = slurm_cmd("sbatch", &args).and_then(|o| parse_job_id(&o));
+        let sub = Submission {
+            array_job: array_job.clone().unwrap_or_default(),
+            aggregate_job: agg.as_ref().cloned().unwrap_or_default(),
+            indices: todo.to_vec(),
+            submitted_unix: now_unix(),
+        };
+        append_submission(l, &sub)?;
+        let agg = agg.context(
+            "the array job is submitted, but not the aggregate job; run `rodbox study aggregate DIR` once it is done",
+        )?;
+        match &array_job {
+            Some(j) => println!(
+                "submitted array job {j} ({} run(s), --array={}) and aggregate job {agg}; watch with `rodbox study status {}`",
+                todo.len(),
+                array_spec(todo, a.max_parallel),
+                l.dir.display()
+            ),
+            None => {
+                println!("submitted aggregate job {agg} after the queued array job(s) {}", active_arrays.join(", "))
+            }
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 /// Why a missing run failed, from its Slurm log (and accounting, when there is any).

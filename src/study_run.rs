@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use rodbox_scenarios::wall::{self, WallTestResult};
-use rodbox_scenarios::Control;
+use rodbox_scenarios::RunControl;
 use rodbox_study::{Parameter, Row, RunSpec, StudyOutput, StudySpec};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -56,7 +56,7 @@ pub fn read_result(dir: &Path, key: &str) -> Option<WallTestResult> {
 }
 
 /// Runs one planned run and writes its result atomically.
-pub fn run_one(dir: &Path, run: &RunSpec, ctl: &Control) -> Result<WallTestResult> {
+pub fn run_one(dir: &Path, run: &RunSpec, ctl: &RunControl) -> Result<WallTestResult> {
     let r = wall::run(&run.wall, ctl).with_context(|| {
         format!("run {} ({} = {}, {} seed {})", run.key, run.parameter.label(), run.value, run.packing, run.seed)
     })?;
@@ -147,7 +147,7 @@ impl Drop for FolderLock {
 
 /// Runs (or resumes) a study and writes its outputs. Refuses a folder another process is
 /// running a study in ([`FolderLock`]).
-pub fn run_study(study: &StudySpec, opts: &Options, ctl: &Control) -> Result<StudyOutput> {
+pub fn run_study(study: &StudySpec, opts: &Options, ctl: &RunControl) -> Result<StudyOutput> {
     let runs = rodbox_study::plan(study)?;
     let _lock = FolderLock::acquire(&opts.out)?;
     write_atomic(&opts.out.join("study.spec.json"), &serde_json::to_string_pretty(study)?)?;

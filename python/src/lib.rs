@@ -2,7 +2,7 @@
 //!
 //! The native half of the `rodbox` Python package (`rodbox._native`). It is deliberately thin:
 //! every function takes JSON text, runs one of the library entry points the CLI runs
-//! ([`ScenarioSpec::run`], [`rodbox::study_run::run_study`], [`rodbox_diagnose::diagnose_files`] /
+//! ([`Scenario::run`], [`rodbox::study_run::run_study`], [`rodbox_diagnose::diagnose_files`] /
 //! [`rodbox_diagnose::diagnose_wall`]) and returns the JSON the CLI would write. The pure-Python
 //! package (`python/rodbox/`) turns that JSON into result objects and numpy arrays, so the
 //! conversion code lives where numpy and pandas are, and the numbers a Python user sees are the
@@ -23,7 +23,7 @@
 
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError};
 use pyo3::prelude::*;
-use rodbox_scenarios::{Control, ScenarioError, ScenarioResult, ScenarioSpec};
+use rodbox_scenarios::{Outcome, RunControl, Scenario, ScenarioError, ScenarioResult, ScenarioSpec};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{self, RecvTimeoutError};
@@ -110,15 +110,15 @@ enum Probe {
     Poll(Py<PyAny>, Box<dyn FnMut(bool) -> Option<(f64, String)> + Send>),
 }
 
-/// Runs `job` on a worker thread with a fresh [`Control`], polling signals and progress from
+/// Runs `job` on a worker thread with a fresh [`RunControl`], polling signals and progress from
 /// the calling thread (see the crate docs). Returns the job's value and whether a Ctrl-C
 /// interrupted it.
 fn drive<T, F>(py: Python<'_>, probe: Probe, job: F) -> PyResult<(T, bool)>
 where
     T: Send + 'static,
-    F: FnOnce(Control) -> T + Send + 'static,
+    F: FnOnce(RunControl) -> T + Send + 'static,
 {
-    let mut ctl = Control::default();
+    let mut ctl = RunControl::default();
     let cancel = ctl.cancel.clone();
     let latest: Arc<Mutex<Option<(f64, String)>>> = Arc::new(Mutex::new(None));
     if matches!(probe, Probe::Driver(_)) {
@@ -403,9 +403,10 @@ fn diagnose(
                 wall_diagnosis(&cfg, &recordings, &columns, &out, &ctl)
             })?
         }
-        ScenarioSpec::Biaxial(_) => {
+        other => {
             return Err(input(format!(
-                "{origin}: diagnose needs a direct_shear or retaining_wall scenario (not biaxial)"
+                "{origin}: diagnose needs a direct_shear or retaining_wall scenario (not {})",
+                other.name()
             )))
         }
     };
@@ -428,7 +429,7 @@ fn wall_diagnosis(
     recordings: &[PathBuf],
     columns: &[String],
     out: &Path,
-    ctl: &Control,
+    ctl: &RunControl,
 ) -> Result<String, (&'static str, String)> {
     let mut norm = None;
     let mut recs = Vec::new();

@@ -3,14 +3,14 @@
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use rodbox_scenarios::Control;
+use rodbox_scenarios::RunControl;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::{Arc, OnceLock};
 
 /// The signal that interrupted this process (0: none).
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
-/// The cancel flag every [`Control`] of this process shares.
+/// The cancel flag every [`RunControl`] of this process shares.
 static CANCEL: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 
 /// The process's cancel flag, with the SIGINT/SIGTERM handler installed on first use: the first
@@ -61,9 +61,9 @@ pub fn interrupted_exit_code() -> Option<u8> {
     (s != 0).then(|| (128 + s) as u8)
 }
 
-/// A [`Control`] on the process's cancel flag, with a progress bar unless `quiet`.
-pub fn progress_control(quiet: bool, label: &str) -> (Control, Option<ProgressBar>) {
-    let mut ctl = Control { cancel: cancel_flag(), ..Control::default() };
+/// A [`RunControl`] on the process's cancel flag, with a progress bar unless `quiet`.
+pub fn progress_control(quiet: bool, label: &str) -> (RunControl, Option<ProgressBar>) {
+    let mut ctl = RunControl { cancel: cancel_flag(), ..RunControl::default() };
     if quiet {
         return (ctl, None);
     }

@@ -2,7 +2,8 @@
 
 use super::common::{partial_mark, prepare_out, progress_control, write_or_rescue};
 use anyhow::Result;
-use rodbox_scenarios::{wall, Control, ScenarioError, ScenarioResult, ScenarioSpec};
+use rodbox_scenarios::scenario::{Certification, CertifiedChange, EnsembleCertification, MAX_MEMBERS};
+use rodbox_scenarios::{Outcome, RunControl, Scenario, ScenarioResult, ScenarioSpec};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -14,11 +15,12 @@ pub struct RunArgs {
     /// Output folder (default: results/<file stem>).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Also rerun at half speed and report the change of K_a, K_p, φ (quasi-static check;
-    /// wall and biaxial tests: also a jittered twin, the run's own scatter).
+    /// Also rerun at half speed and report the change of the certified numbers (K_a, K_p; φ)
+    /// (quasi-static check; scenarios that can jitter their packing, the wall and biaxial tests:
+    /// also a jittered twin, the run's own scatter).
     #[arg(long)]
     certify: bool,
-    /// With --certify (retaining wall): certify by an ensemble of N paired runs (full and
+    /// With --certify (wall and biaxial tests): certify by an ensemble of N paired runs (full and
     /// half speed, rods jittered by 1e-6 d, run in parallel), reporting the mean change with
     /// its 95 % interval; one random-packing run cannot be certified to 3 % (its own
     /// chaotic scatter is larger).
@@ -52,7 +54,7 @@ pub fn run(a: RunArgs) -> Result<()> {
         report_vtk(v, &out);
     }
     let written = write_or_rescue(&out, |dir| rodbox::output::write_scenario(dir, &res))?;
-    println!("{}{}", partial_mark(res.partial()), headline(&res));
+    println!("{}{}", partial_mark(res.partial()), res.headline());
     if a.certify && !ctl.cancelled() {
         certify(&spec, &res, a.members, a.quiet, &written)?;
     }
@@ -61,16 +63,20 @@ pub fn run(a: RunArgs) -> Result<()> {
 }
 
 fn check_members(spec: &ScenarioSpec, members: usize) -> Result<()> {
-    anyhow::ensure!((1..=1000).contains(&members), "--members: {members} is outside the allowed range [1, 1000]");
     anyhow::ensure!(
-        members == 1 || matches!(spec, ScenarioSpec::RetainingWall(_)),
-        "--members {members}: the ensemble certification is for the retaining-wall test only; the other \
-         scenarios certify with one half-speed run and a jittered twin (use --members 1)"
+        (1..=MAX_MEMBERS).contains(&members),
+        "--members: {members} is outside the allowed range [1, {MAX_MEMBERS}]"
+    );
+    anyhow::ensure!(
+        members == 1 || spec.jittered(1).is_some(),
+        "--members {members}: the ensemble certification needs jittered twins, and the {} test has no jitter \
+         option; it certifies with one half-speed run (use --members 1)",
+        spec.name()
     );
     Ok(())
 }
 
-fn attach_vtk(ctl: &mut Control, out: &Path, n: usize) -> Result<VtkState> {
+fn attach_vtk(ctl: &mut RunControl, out: &Path, n: usize) -> Result<VtkState> {
     anyhow::ensure!(
         (1..=10_000).contains(&n),
         "--vtk: {n} snapshots per phase is outside the allowed range [1, 10000]"
@@ -96,12 +102,12 @@ fn report_vtk(v: &VtkState, out: &Path) {
     }
 }
 
-fn opt3(v: Option<f64>) -> String {
-    v.map_or("-".into(), |v| format!("{v:.3}"))
-}
-
 fn pct(v: Option<f64>) -> String {
     v.map_or("-".to_string(), |v| format!("{:.2} %", 100.0 * v))
+}
+
+fn opt3(v: Option<f64>) -> String {
+    v.map_or("-".into(), |v| format!("{v:.3}"))
 }
 
 fn verdict(passed: bool) -> &'static str {
@@ -120,118 +126,45 @@ fn scatter_verdict(within: bool) -> &'static str {
     }
 }
 
-/// The one-line summary of a result.
-pub fn headline(res: &ScenarioResult) -> String {
-    match res {
-        ScenarioResult::RetainingWall(r) => format!(
-            "K0 = {:.3}, K_a = {}, K_p peak = {}, K_p residual = {} (Coulomb K_a = {}, K_p = {})",
-            r.k0,
-            opt3(r.ka),
-            opt3(r.kp_peak),
-            opt3(r.kp_residual),
-            opt3(r.coulomb_ka),
-            opt3(r.coulomb_kp),
-        ),
-        ScenarioResult::Biaxial(r) => format!(
-            "biaxial at σ3 = {:.3} kPa: φ_peak = {:.2}° at ε1 = {:.2} %, φ_residual = {:.2}°, dilatancy at peak {:.2}°, \
-             porosity {:.2} % -> {:.2} %; Rankine K_a = {} / K_p = {} (peak), {} / {} (residual), Jaky K0 = {}; I = {:.2e}",
-            r.spec.confining_stress_pa / 1e3,
-            r.phi_peak_deg,
-            100.0 * r.axial_strain_at_peak,
-            r.phi_residual_deg,
-            r.dilatancy_angle_at_peak_deg,
-            100.0 * r.packing_porosity,
-            100.0 * r.consolidation.porosity,
-            opt3(r.rankine_ka_peak),
-            opt3(r.rankine_kp_peak),
-            opt3(r.rankine_ka_residual),
-            opt3(r.rankine_kp_residual),
-            opt3(r.jaky_k0_peak),
-            r.quasi_static.inertial_number,
-        ),
-        ScenarioResult::DirectShear(r) => {
-            let v = serde_json::to_value(r).unwrap_or_default();
-            format!("Mohr-Coulomb: {}", v.get("mohr_coulomb").map(|m| m.to_string()).unwrap_or_default())
-        }
-    }
-}
-
-/// Runs a certification with its own progress bar and writes it as OUT/certify.json.
-fn certify_with<C: serde::Serialize>(
-    quiet: bool,
-    out: &Path,
-    f: impl FnOnce(&Control) -> Result<C, ScenarioError>,
-) -> Result<C> {
+/// Certifies the run (its own progress bar), writes OUT/certify.json and prints the verdicts.
+fn certify(spec: &ScenarioSpec, res: &ScenarioResult, members: usize, quiet: bool, out: &Path) -> Result<()> {
     let (ctl, pb) = progress_control(quiet, "half speed");
-    let c = f(&ctl)?;
+    let c = rodbox_scenarios::certify(spec, res, members, &ctl)?;
     if let Some(pb) = &pb {
         pb.finish_and_clear();
     }
     rodbox::output::write_atomic(&out.join("certify.json"), &serde_json::to_string_pretty(&c)?)?;
-    Ok(c)
-}
-
-fn certify(spec: &ScenarioSpec, res: &ScenarioResult, members: usize, quiet: bool, out: &Path) -> Result<()> {
-    match (spec, res) {
-        (ScenarioSpec::RetainingWall(s), ScenarioResult::RetainingWall(r)) => {
-            let c = certify_with(quiet, out, |ctl| wall::certify_ensemble(s, r, members, ctl))?;
-            print_wall_certification(&c);
-        }
-        (ScenarioSpec::Biaxial(s), ScenarioResult::Biaxial(r)) => {
-            let c = certify_with(quiet, out, |ctl| rodbox_scenarios::biaxial::certify(s, r, ctl))?;
-            println!(
-                "certify (half speed): φ_peak {:.2}° (change {}), φ_residual {:.2}° (change {}) -> {}",
-                c.half_speed.phi_peak_deg,
-                pct(c.phi_peak_change),
-                c.half_speed.phi_residual_deg,
-                pct(c.phi_residual_change),
-                verdict(c.passed)
-            );
-            println!(
-                "         (jittered twin, same speed): φ_peak {:.2}° ({}), φ_residual {:.2}° ({}) -> {}",
-                c.twin.phi_peak_deg,
-                pct(c.phi_peak_scatter),
-                c.twin.phi_residual_deg,
-                pct(c.phi_residual_scatter),
-                scatter_verdict(c.within_scatter)
-            );
-        }
-        (ScenarioSpec::DirectShear(s), ScenarioResult::DirectShear(r)) => {
-            let c = certify_with(quiet, out, |ctl| rodbox_scenarios::direct_shear::certify(s, r, ctl))?;
-            println!(
-                "certify (half speed): change of phi {}, largest change of a peak {:.2} % -> {}",
-                pct(c.phi_change),
-                100.0 * c.max_peak_change,
-                verdict(c.passed)
-            );
-        }
-        _ => anyhow::bail!("internal: the result does not match its scenario"),
-    }
+    print_certification(&c);
     Ok(())
 }
 
-fn print_wall_certification(c: &wall::WallCertification) {
+fn print_certification(c: &Certification<ScenarioResult>) {
+    let list = |f: &dyn Fn(&CertifiedChange) -> String| c.changes.iter().map(f).collect::<Vec<_>>().join(", ");
     println!(
-        "certify (half speed): change K_a {}, K_p peak {}, K_p residual {} -> {}",
-        pct(c.ka_change),
-        pct(c.kp_peak_change),
-        pct(c.kp_residual_change),
+        "certify (half speed): {} -> {}",
+        list(&|x| format!("{} {} -> {} (change {})", x.name, opt3(x.full), opt3(x.half_speed), pct(x.change))),
         verdict(c.passed)
     );
-    println!(
-        "         (jittered twin, same speed): K_a {}, K_p peak {}, K_p residual {} -> {}",
-        pct(c.ka_scatter),
-        pct(c.kp_peak_scatter),
-        pct(c.kp_residual_scatter),
-        scatter_verdict(c.within_scatter)
-    );
-    let Some(e) = &c.ensemble else { return };
-    let show = |name: &str, x: &Option<wall::EnsembleChange>| {
-        if let Some(x) = x {
+    if let Some(within) = c.within_scatter {
+        println!(
+            "         (jittered twin, same speed): {} -> {}",
+            list(&|x| format!("{} {} ({})", x.name, opt3(x.twin), pct(x.scatter))),
+            scatter_verdict(within)
+        );
+    }
+    if let Some(e) = &c.ensemble {
+        print_ensemble(e);
+    }
+}
+
+fn print_ensemble(e: &EnsembleCertification) {
+    for n in &e.changes {
+        if let Some(x) = &n.change {
             println!(
-                "         ensemble of {} pairs, {name}: {:.3} -> {:.3} at half speed, mean change {:+.2} % \
+                "         ensemble of {} pairs, {}: {:.3} -> {:.3} at half speed, mean change {:+.2} % \
                  (95 % CI {:+.2} .. {:+.2} %), one run's scatter sd {:.2} %",
                 e.members,
+                n.name,
                 x.mean_full,
                 x.mean_half,
                 100.0 * x.change,
@@ -240,10 +173,7 @@ fn print_wall_certification(c: &wall::WallCertification) {
                 100.0 * x.scatter_sd
             );
         }
-    };
-    show("K_a", &e.ka);
-    show("K_p peak", &e.kp_peak);
-    show("K_p residual", &e.kp_residual);
+    }
     let v = if e.passed {
         "CERTIFIED: every 95 % interval of the mean change lies within ±3 %"
     } else if e.rate_effect_detected {

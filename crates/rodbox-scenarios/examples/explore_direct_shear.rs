@@ -7,14 +7,14 @@
 //! ```
 
 use rodbox_scenarios::direct_shear::{run, DirectShearSpec};
-use rodbox_scenarios::Control;
+use rodbox_scenarios::RunControl;
 use std::fmt::Write;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let spec: DirectShearSpec = serde_json::from_str(&args.next().unwrap_or_else(|| "{}".into()))?;
     let out = args.next();
-    let r = run(&spec, &Control::default())?;
+    let r = run(&spec, &RunControl::default())?;
     for t in &r.tests {
         println!(
             "σ {:7.2} kPa: peak {:7.2} kPa at {:5.2} mm (τ/σ {:.3}), residual {:6.2} kPa, max dilation {:.3} mm, I {:.2e}",

@@ -58,7 +58,8 @@
 //! The inertial number uses the axial strain rate, the rod diameter and the confining stress σ3
 //! (the smallest stress of the test, so the largest I).
 
-use crate::common::{mean, Control, Curve, QuasiStatic, ScenarioError};
+use crate::common::{mean, Curve, QuasiStatic, RunControl, ScenarioError};
+use crate::scenario::Scenario;
 use crate::wall::{self, BackfillPacking, WallTestSpec};
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
@@ -78,23 +79,23 @@ pub struct BiaxialSpec {
     #[serde(default = "default_model")]
     pub model: SimSpec,
     /// Rod diameter (m), default 0.006.
-    #[serde(default = "crate::wall::default_d")]
+    #[serde(default = "crate::wall::default_diameter_m")]
     pub diameter: Real,
     /// Rods per layer, default 40.
-    #[serde(default = "default_n")]
+    #[serde(default = "default_rods_per_side")]
     pub columns: usize,
     /// Layers, default 40.
-    #[serde(default = "default_n")]
+    #[serde(default = "default_rods_per_side")]
     pub layers: usize,
     /// Initial packing (the wall test's options; default random at 20.7 %, seed 0).
     #[serde(default = "crate::wall::default_packing")]
     pub packing: BackfillPacking,
     /// Confining stress σ3 (Pa), default 1250: the mid-depth vertical stress γH/2 of the wall
     /// test's backfill (γ ≈ 21.0 kN/m³, H ≈ 0.119 m).
-    #[serde(default = "default_sigma3")]
+    #[serde(default = "default_confining_stress_pa")]
     pub confining_stress_pa: Real,
     /// Axial strain rate of the shear phase (1/s), default 0.05 (I ≈ 4e-4 at 1.25 kPa).
-    #[serde(default = "default_rate")]
+    #[serde(default = "default_axial_strain_rate")]
     pub axial_strain_rate: Real,
     /// Top wall speed (m/s); when given it replaces `axial_strain_rate × H0`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -122,10 +123,10 @@ pub struct BiaxialSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub platen_mass_kg: Option<Real>,
     /// Consolidation ends when every wall stress is within this fraction of σ3 (default 0.01)...
-    #[serde(default = "default_tolerance")]
+    #[serde(default = "default_consolidation_tolerance")]
     pub consolidation_tolerance: Real,
     /// ... and the unbalanced-force ratio is below this (default 2e-3, the wall test's settling).
-    #[serde(default = "default_ubr")]
+    #[serde(default = "default_consolidation_unbalanced_ratio")]
     pub consolidation_unbalanced_ratio: Real,
     /// Consolidation time limit (s of simulated time), default 1.
     #[serde(default = "default_consolidation_time")]
@@ -139,22 +140,22 @@ pub struct BiaxialSpec {
 pub fn default_model() -> SimSpec {
     SimSpec { gravity: Vec2::ZERO, ..SimSpec::default() }
 }
-fn default_n() -> usize {
+fn default_rods_per_side() -> usize {
     40
 }
-fn default_sigma3() -> Real {
+fn default_confining_stress_pa() -> Real {
     1250.0
 }
-fn default_rate() -> Real {
+fn default_axial_strain_rate() -> Real {
     0.05
 }
 fn default_max_strain() -> Real {
     0.15
 }
-fn default_tolerance() -> Real {
+fn default_consolidation_tolerance() -> Real {
     0.01
 }
-fn default_ubr() -> Real {
+fn default_consolidation_unbalanced_ratio() -> Real {
     2e-3
 }
 fn default_consolidation_time() -> Real {
@@ -165,8 +166,28 @@ fn default_samples() -> usize {
 }
 
 impl Default for BiaxialSpec {
+    /// The biaxial test of the wall test's backfill, as a scenario file that gives no field.
     fn default() -> Self {
-        serde_json::from_str("{}").expect("defaults")
+        BiaxialSpec {
+            model: default_model(),
+            diameter: wall::default_diameter_m(),
+            columns: default_rods_per_side(),
+            layers: default_rods_per_side(),
+            packing: wall::default_packing(),
+            confining_stress_pa: default_confining_stress_pa(),
+            axial_strain_rate: default_axial_strain_rate(),
+            axial_speed_m_per_s: None,
+            max_axial_strain: default_max_strain(),
+            loading_local_damping: 0.0,
+            contact_damping_ratio: wall::default_contact_damping(),
+            initial_jitter_m: 0.0,
+            jitter_seed: 0,
+            platen_mass_kg: None,
+            consolidation_tolerance: default_consolidation_tolerance(),
+            consolidation_unbalanced_ratio: default_consolidation_unbalanced_ratio(),
+            consolidation_max_time_s: default_consolidation_time(),
+            samples: default_samples(),
+        }
     }
 }
 
@@ -504,12 +525,17 @@ fn steps_mean(w: &mut Simulation, rig: &Rig, n: u64) -> Result<[Real; 4], rodbox
     Ok(acc.map(|a| a / n.max(1) as Real))
 }
 
-/// Runs the biaxial test.
-pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioError> {
-    spec.validate()?;
-    let t0 = Instant::now();
-    let mut notes = Vec::new();
-    ctl.report(0.0, "packing");
+/// How a phase of the run ended: `partial` when cancelled or stopped by the engine
+/// (`stopped_by` then names the engine error).
+#[derive(Default)]
+struct PhaseEnd {
+    partial: bool,
+    stopped_by: Option<String>,
+}
+
+/// The specimen (the wall test's packing generator, jittered if asked) inside its four walls, and
+/// the packing's porosity with its definition.
+fn build_rig(spec: &BiaxialSpec) -> Result<(Simulation, Rig, Real, String), ScenarioError> {
     let ws = WallTestSpec {
         model: spec.model,
         diameter: spec.diameter,
@@ -540,7 +566,7 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
         // as the wall test: a generated random packing may carry small overlaps (1-5 % of r)
         model.initial_overlap_tolerance = model.initial_overlap_tolerance.max(0.2);
     }
-    let mut w = Simulation::new(model, &disks, &rig_walls(lo, hi))?;
+    let w = Simulation::new(model, &disks, &rig_walls(lo, hi))?;
     let m_rod = w.p.mass.iter().sum::<Real>() / w.len().max(1) as Real;
     let rig = Rig {
         left: w.wall_index(LEFT).expect("left wall"),
@@ -551,31 +577,35 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
         mass_h: spec.platen_mass_kg.unwrap_or(spec.columns as Real * m_rod),
         thickness: w.spec.material.thickness,
     };
+    Ok((w, rig, packing_porosity, packing_def))
+}
+
+/// Consolidation: four stress-controlled platens at σ3 until the wall stresses and the
+/// unbalanced force meet their targets or the time runs out. Returns the mean wall forces of the
+/// last record interval, whether it converged, and how it ended.
+fn consolidate(w: &mut Simulation, rig: &Rig, spec: &BiaxialSpec, ctl: &RunControl) -> ([Real; 4], bool, PhaseEnd) {
     let sigma3 = spec.confining_stress_pa;
     let all = [rig.left, rig.right, rig.bottom, rig.top];
-
-    // consolidation: four stress-controlled platens at σ3
     ctl.report(0.02, "consolidation");
     let max_steps = ((spec.consolidation_max_time_s / w.dt).ceil() as u64).max(1);
     let chunk = 500u64;
-    let mut partial = false;
-    let mut stopped_by = None;
+    let mut end = PhaseEnd::default();
     let mut converged = false;
     let mut f = [0.0; 4];
     while w.steps < max_steps {
         for &k in &all {
-            let c = rig.platen(&w, k, sigma3);
+            let c = rig.platen(w, k, sigma3);
             w.set_wall_control(k, c);
         }
-        f = match steps_mean(&mut w, &rig, chunk) {
+        f = match steps_mean(w, rig, chunk) {
             Ok(f) => f,
             Err(e) => {
-                stopped_by = Some(e.to_string());
-                partial = true;
+                end.stopped_by = Some(e.to_string());
+                end.partial = true;
                 break;
             }
         };
-        let s = rig.stresses(&w, &f);
+        let s = rig.stresses(w, &f);
         let err = s.iter().map(|v| (v / sigma3 - 1.0).abs()).fold(0.0, Real::max);
         if w.steps >= 4 * chunk
             && err < spec.consolidation_tolerance
@@ -586,17 +616,21 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
         }
         ctl.report(0.02 + 0.13 * w.steps as Real / max_steps as Real, "consolidation");
         if ctl.cancelled() {
-            partial = true;
+            end.partial = true;
             break;
         }
     }
-    let s = rig.stresses(&w, &f);
-    let (w0, h0) = rig.size(&w);
+    (f, converged, end)
+}
+
+/// The consolidated state from the mean wall forces `f` of the last record interval.
+fn consolidated_state(w: &Simulation, rig: &Rig, f: &[Real; 4], converged: bool, sigma3: Real) -> Consolidation {
+    let s = rig.stresses(w, f);
     let rect0 = Rect::new(
         Vec2::new(w.walls[rig.left].center.x, w.walls[rig.bottom].center.y),
         Vec2::new(w.walls[rig.right].center.x, w.walls[rig.top].center.y),
     );
-    let consolidation = Consolidation {
+    Consolidation {
         converged,
         time_s: w.time,
         steps: w.steps,
@@ -608,8 +642,108 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
         max_stress_error: s.iter().map(|v| (v / sigma3 - 1.0).abs()).fold(0.0, Real::max),
         porosity: w.porosity(&rect0),
         coordination_number: w.coordination_number(),
-    };
-    if !converged && !partial {
+    }
+}
+
+/// Shear: the top wall down at `speed`, the bottom fixed, the sides stress-controlled, in
+/// `samples` records of equal length reaching at least `max_axial_strain`; each record is pushed
+/// onto `curve`. Returns the shear steps done.
+fn shear(
+    w: &mut Simulation,
+    rig: &Rig,
+    spec: &BiaxialSpec,
+    (w0, h0, speed): (Real, Real, Real),
+    curve: &mut Curve,
+    end: &mut PhaseEnd,
+    ctl: &RunControl,
+) -> u64 {
+    let needed = ((spec.max_axial_strain * h0 / speed / w.dt).ceil() as u64).max(1);
+    let per_sample = needed.div_ceil(spec.samples as u64);
+    let n_samples = spec.samples;
+    let total_steps = per_sample * n_samples as u64;
+    let mut done = 0u64;
+    if end.partial {
+        return done;
+    }
+    w.set_local_damping(spec.loading_local_damping);
+    w.set_wall_control(rig.bottom, WallControl::Fixed);
+    w.set_wall_control(rig.top, WallControl::Velocity { velocity: Vec2::new(0.0, -speed), omega: 0.0 });
+    while done < total_steps {
+        for k in [rig.left, rig.right] {
+            let c = rig.platen(w, k, spec.confining_stress_pa);
+            w.set_wall_control(k, c);
+        }
+        let n = per_sample.min(total_steps - done);
+        match steps_mean(w, rig, n) {
+            Ok(f) => curve.push(record(w, rig, &f, w0, h0)),
+            Err(e) => {
+                end.stopped_by = Some(e.to_string());
+                end.partial = true;
+                break;
+            }
+        }
+        done += n;
+        ctl.observe(w, "shear", curve.rows.len() - 2, n_samples);
+        ctl.report(0.15 + 0.85 * done as Real / total_steps as Real, "shear");
+        if ctl.cancelled() {
+            end.partial = true;
+            break;
+        }
+    }
+    done
+}
+
+/// The headline numbers of the shear curve.
+struct Headline {
+    phi_peak: Real,
+    phi_raw_peak: Real,
+    strain_at_peak: Real,
+    phi_residual: Real,
+    stress_ratio_peak: Real,
+    dilatancy_deg: Real,
+    volumetric_strain_end: Real,
+}
+
+/// φ_peak (smoothed) and the strain there, φ_residual (last quarter), the dilatancy angle at the
+/// peak (see the module docs).
+fn headline(curve: &Curve, samples: usize) -> Headline {
+    let col = |name: &str| curve.column(name).unwrap_or_default();
+    let (eps, phi, ev, ratio) =
+        (col("axial_strain"), col("phi_mob_deg"), col("volumetric_strain"), col("stress_ratio"));
+    let sm = rodbox_theory::moving_average(&phi, (samples / 50).max(1));
+    let sr = rodbox_theory::moving_average(&ratio, (samples / 50).max(1));
+    let mut ie = 0;
+    for (i, &v) in sm.iter().enumerate() {
+        if v > sm[ie] {
+            ie = i;
+        }
+    }
+    let q = phi.len().saturating_sub((phi.len() / 4).max(1));
+    let kw = (samples / 20).max(2);
+    let (a, b) = (ie.saturating_sub(kw), (ie + kw + 1).min(eps.len()));
+    Headline {
+        phi_peak: sm.get(ie).copied().unwrap_or(0.0),
+        phi_raw_peak: phi.iter().copied().fold(0.0, Real::max),
+        strain_at_peak: eps.get(ie).copied().unwrap_or(0.0),
+        phi_residual: if phi.is_empty() { 0.0 } else { mean(&phi[q..]) },
+        stress_ratio_peak: sr.iter().copied().fold(0.0, Real::max),
+        dilatancy_deg: dilatancy_angle_deg(slope(&eps[a..b], &ev[a..b])),
+        volumetric_strain_end: ev.last().copied().unwrap_or(0.0),
+    }
+}
+
+/// Runs the biaxial test.
+pub fn run(spec: &BiaxialSpec, ctl: &RunControl) -> Result<BiaxialResult, ScenarioError> {
+    spec.validate()?;
+    let t0 = Instant::now();
+    let mut notes = Vec::new();
+    ctl.report(0.0, "packing");
+    let (mut w, rig, packing_porosity, packing_def) = build_rig(spec)?;
+    let sigma3 = spec.confining_stress_pa;
+    let (f, converged, mut end) = consolidate(&mut w, &rig, spec, ctl);
+    let (w0, h0) = rig.size(&w);
+    let consolidation = consolidated_state(&w, &rig, &f, converged, sigma3);
+    if !converged && !end.partial {
         notes.push(format!(
             "consolidation stopped at the time limit {} s: largest wall stress error {:.2} % (target {:.2} %), \
              unbalanced-force ratio {:.2e} (target {:.1e})",
@@ -622,68 +756,17 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
     }
     ctl.observe(&w, "consolidated", 0, 1);
 
-    // shear: top wall down at constant speed, bottom fixed, sides stress-controlled
     let speed = spec.axial_speed_m_per_s.unwrap_or(spec.axial_strain_rate * h0);
     let rate = speed / h0;
     let mut curve = Curve::new("shear", &COLUMNS);
     curve.push(record(&w, &rig, &f, w0, h0));
     let ts = Instant::now();
-    // `samples` records of equal length (the last one too), reaching at least max_axial_strain
-    let needed = ((spec.max_axial_strain * h0 / speed / w.dt).ceil() as u64).max(1);
-    let per_sample = needed.div_ceil(spec.samples as u64);
-    let n_samples = spec.samples;
-    let total_steps = per_sample * n_samples as u64;
-    let mut done = 0u64;
-    if !partial {
-        w.set_local_damping(spec.loading_local_damping);
-        w.set_wall_control(rig.bottom, WallControl::Fixed);
-        w.set_wall_control(rig.top, WallControl::Velocity { velocity: Vec2::new(0.0, -speed), omega: 0.0 });
-        while done < total_steps {
-            for k in [rig.left, rig.right] {
-                let c = rig.platen(&w, k, sigma3);
-                w.set_wall_control(k, c);
-            }
-            let n = per_sample.min(total_steps - done);
-            match steps_mean(&mut w, &rig, n) {
-                Ok(f) => curve.push(record(&w, &rig, &f, w0, h0)),
-                Err(e) => {
-                    stopped_by = Some(e.to_string());
-                    partial = true;
-                    break;
-                }
-            }
-            done += n;
-            ctl.observe(&w, "shear", curve.rows.len() - 2, n_samples);
-            ctl.report(0.15 + 0.85 * done as Real / total_steps as Real, "shear");
-            if ctl.cancelled() {
-                partial = true;
-                break;
-            }
-        }
-    }
-    if let Some(e) = &stopped_by {
+    let done = shear(&mut w, &rig, spec, (w0, h0, speed), &mut curve, &mut end, ctl);
+    if let Some(e) = &end.stopped_by {
         notes.push(format!("the run stopped early: {e}"));
     }
 
-    // headline numbers
-    let col = |name: &str| curve.column(name).unwrap_or_default();
-    let (eps, phi, ev, ratio) =
-        (col("axial_strain"), col("phi_mob_deg"), col("volumetric_strain"), col("stress_ratio"));
-    let sm = rodbox_theory::moving_average(&phi, (spec.samples / 50).max(1));
-    let sr = rodbox_theory::moving_average(&ratio, (spec.samples / 50).max(1));
-    let mut ie = 0;
-    for (i, &v) in sm.iter().enumerate() {
-        if v > sm[ie] {
-            ie = i;
-        }
-    }
-    let phi_peak = sm.get(ie).copied().unwrap_or(0.0);
-    let phi_raw_peak = phi.iter().copied().fold(0.0, Real::max);
-    let q = phi.len().saturating_sub((phi.len() / 4).max(1));
-    let phi_res = if phi.is_empty() { 0.0 } else { mean(&phi[q..]) };
-    let kw = (spec.samples / 20).max(2);
-    let (a, b) = (ie.saturating_sub(kw), (ie + kw + 1).min(eps.len()));
-    let psi = dilatancy_angle_deg(slope(&eps[a..b], &ev[a..b]));
+    let h = headline(&curve, spec.samples);
     let porosity_end = curve.rows.last().map_or(consolidation.porosity, |r| r[8]);
     let qs = QuasiStatic::new(rate, spec.diameter, sigma3, w.spec.material.density);
     if qs.flagged {
@@ -706,79 +789,50 @@ pub fn run(spec: &BiaxialSpec, ctl: &Control) -> Result<BiaxialResult, ScenarioE
         consolidation,
         axial_speed_m_per_s: speed,
         axial_strain_rate_per_s: rate,
-        phi_peak_deg: phi_peak,
-        phi_raw_peak_deg: phi_raw_peak,
-        axial_strain_at_peak: eps.get(ie).copied().unwrap_or(0.0),
-        phi_residual_deg: phi_res,
-        stress_ratio_peak: sr.iter().copied().fold(0.0, Real::max),
-        dilatancy_angle_at_peak_deg: psi,
-        volumetric_strain_end: ev.last().copied().unwrap_or(0.0),
+        phi_peak_deg: h.phi_peak,
+        phi_raw_peak_deg: h.phi_raw_peak,
+        axial_strain_at_peak: h.strain_at_peak,
+        phi_residual_deg: h.phi_residual,
+        stress_ratio_peak: h.stress_ratio_peak,
+        dilatancy_angle_at_peak_deg: h.dilatancy_deg,
+        volumetric_strain_end: h.volumetric_strain_end,
         porosity_end,
-        rankine_ka_peak: rk(phi_peak),
-        rankine_kp_peak: rp(phi_peak),
-        rankine_ka_residual: rk(phi_res),
-        rankine_kp_residual: rp(phi_res),
-        jaky_k0_peak: rodbox_theory::jaky_k0(phi_peak).ok(),
+        rankine_ka_peak: rk(h.phi_peak),
+        rankine_kp_peak: rp(h.phi_peak),
+        rankine_ka_residual: rk(h.phi_residual),
+        rankine_kp_residual: rp(h.phi_residual),
+        jaky_k0_peak: rodbox_theory::jaky_k0(h.phi_peak).ok(),
         quasi_static: qs,
         shear_steps: done,
         dt_s: w.dt,
         shear_wall_s: ts.elapsed().as_secs_f64(),
         wall_s: t0.elapsed().as_secs_f64(),
-        partial,
-        stopped_by,
+        partial: end.partial,
+        stopped_by: end.stopped_by,
         notes,
         curve,
     })
 }
 
-/// Quasi-static certification: the same test at half the axial speed, and a twin at full speed
-/// whose rods were moved by 1e-6 d, to tell a rate effect from the chaotic scatter of one run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BiaxialCertification {
-    /// Relative change of φ_peak at half speed (`None` at a zero φ).
-    pub phi_peak_change: Option<Real>,
-    /// Relative change of φ_residual at half speed.
-    pub phi_residual_change: Option<Real>,
-    /// Relative difference of φ_peak between the run and its jittered twin at the same speed.
-    pub phi_peak_scatter: Option<Real>,
-    /// The same for φ_residual.
-    pub phi_residual_scatter: Option<Real>,
-    /// Tolerance (0.03).
-    pub tolerance: Real,
-    /// True when both half-speed changes are within the tolerance.
-    pub passed: bool,
-    /// True when both changes are within max(tolerance, 2 × the twin's difference).
-    pub within_scatter: bool,
-    /// The half-speed result.
-    pub half_speed: Box<BiaxialResult>,
-    /// The jittered full-speed twin.
-    pub twin: Box<BiaxialResult>,
-}
-
-/// Reruns `spec` at half speed and as a jittered twin at full speed, and compares with `full`.
-pub fn certify(spec: &BiaxialSpec, full: &BiaxialResult, ctl: &Control) -> Result<BiaxialCertification, ScenarioError> {
-    let mut half = spec.clone();
-    half.axial_strain_rate *= 0.5;
-    half.axial_speed_m_per_s = spec.axial_speed_m_per_s.map(|v| 0.5 * v);
-    let h = run(&half, ctl)?;
-    let mut tw = spec.clone();
-    tw.initial_jitter_m = 1e-6 * spec.diameter;
-    tw.jitter_seed = spec.jitter_seed.wrapping_add(1);
-    let t = run(&tw, ctl)?;
-    let rel = crate::common::relative_change;
-    let changes = [rel(full.phi_peak_deg, h.phi_peak_deg), rel(full.phi_residual_deg, h.phi_residual_deg)];
-    let scatter = [rel(full.phi_peak_deg, t.phi_peak_deg), rel(full.phi_residual_deg, t.phi_residual_deg)];
-    let tol = crate::common::CERTIFY_TOLERANCE;
-    let (passed, within_scatter) = crate::common::certify_verdicts(&changes, &scatter);
-    Ok(BiaxialCertification {
-        phi_peak_change: changes[0],
-        phi_residual_change: changes[1],
-        phi_peak_scatter: scatter[0],
-        phi_residual_scatter: scatter[1],
-        tolerance: tol,
-        passed,
-        within_scatter,
-        half_speed: Box::new(h),
-        twin: Box::new(t),
-    })
+impl Scenario for BiaxialSpec {
+    type Outcome = BiaxialResult;
+    fn validate(&self) -> Result<(), ScenarioError> {
+        BiaxialSpec::validate(self)
+    }
+    fn run(&self, ctl: &RunControl) -> Result<BiaxialResult, ScenarioError> {
+        run(self, ctl)
+    }
+    /// The axial strain rate (and the axial speed, when given).
+    fn at_speed(&self, factor: Real) -> Self {
+        let mut s = self.clone();
+        s.axial_strain_rate *= factor;
+        s.axial_speed_m_per_s = self.axial_speed_m_per_s.map(|v| factor * v);
+        s
+    }
+    fn jittered(&self, k: u64) -> Option<Self> {
+        let mut s = self.clone();
+        s.initial_jitter_m = 1e-6 * self.diameter;
+        s.jitter_seed = self.jitter_seed.wrapping_add(k);
+        Some(s)
+    }
 }

@@ -32,9 +32,10 @@ pub type ProgressFn = Arc<dyn Fn(Real, &str) + Send + Sync>;
 /// what to keep (e.g. the CLI writes a few VTK snapshots per phase). Drivers never write files.
 pub type ObserveFn = Arc<dyn Fn(&rodbox_sim::Simulation, &str, usize, usize) + Send + Sync>;
 
-/// Progress reporting and cancellation, shared with the caller (CLI, study runner).
+/// Progress reporting, cancellation and the observer hook of one run, shared with the caller (CLI,
+/// study runner). Not to be confused with [`rodbox_walls::Control`], how a wall moves.
 #[derive(Clone, Default)]
-pub struct Control {
+pub struct RunControl {
     /// Set to true to stop the run early; the driver then returns its partial result.
     pub cancel: Arc<AtomicBool>,
     /// Called with (fraction done 0..1, phase name).
@@ -43,13 +44,13 @@ pub struct Control {
     pub observer: Option<ObserveFn>,
 }
 
-impl std::fmt::Debug for Control {
+impl std::fmt::Debug for RunControl {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Control").field("cancelled", &self.cancelled()).finish()
+        f.debug_struct("RunControl").field("cancelled", &self.cancelled()).finish()
     }
 }
 
-impl Control {
+impl RunControl {
     /// True once cancellation was requested.
     pub fn cancelled(&self) -> bool {
         self.cancel.load(Ordering::Relaxed)
@@ -137,31 +138,6 @@ pub fn mean(v: &[Real]) -> Real {
     }
 }
 
-/// |b − a| / |a|, the relative change of a certified quantity from `a` (the run) to `b` (its
-/// half-speed or jittered rerun); `None` when `a` is zero or either is not finite, so no
-/// certification divides by zero or passes on an undefined change (every scenario uses this one).
-pub(crate) fn relative_change(a: Real, b: Real) -> Option<Real> {
-    (a != 0.0 && a.is_finite() && b.is_finite()).then(|| (b - a).abs() / a.abs())
-}
-
-/// Tolerance of the half-speed certification (3 %).
-pub(crate) const CERTIFY_TOLERANCE: Real = 0.03;
-
-/// The two verdicts of a half-speed certification from the relative changes at half speed and
-/// the relative differences to a jittered twin (`None`: quantity not measured): `passed` when
-/// every change is within [`CERTIFY_TOLERANCE`]; `within_scatter` when every change is within
-/// max(tolerance, 2 × the twin's difference).
-pub(crate) fn certify_verdicts(changes: &[Option<Real>], scatter: &[Option<Real>]) -> (bool, bool) {
-    let tol = CERTIFY_TOLERANCE;
-    let passed = changes.iter().all(|c| c.is_none_or(|v| v <= tol));
-    let within_scatter = changes.iter().zip(scatter).all(|(c, s)| match (c, s) {
-        (Some(c), Some(s)) => *c <= tol.max(2.0 * s),
-        (Some(c), None) => *c <= tol,
-        _ => true,
-    });
-    (passed, within_scatter)
-}
-
 /// Refuses an empty, oversized or non-finite list of given disks (radius > 0, finite position),
 /// naming `field[k]`.
 pub(crate) fn check_disks(field: &str, d: &[Disk]) -> Result<(), ScenarioError> {
@@ -178,21 +154,4 @@ pub(crate) fn check_disks(field: &str, d: &[Disk]) -> Result<(), ScenarioError> 
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn relative_change_is_undefined_at_a_zero_or_non_finite_base() {
-        assert_eq!(relative_change(2.0, 2.06), Some((2.06_f64 - 2.0).abs() / 2.0));
-        assert_eq!(relative_change(-4.0, -3.0), Some(0.25));
-        assert_eq!(relative_change(0.0, 0.1), None);
-        assert_eq!(relative_change(Real::NAN, 1.0), None);
-        assert_eq!(relative_change(1.0, Real::INFINITY), None);
-        // an undefined change does not fail the certification, a defined one beyond 3 % does
-        assert_eq!(certify_verdicts(&[relative_change(0.0, 1.0)], &[None]), (true, true));
-        assert_eq!(certify_verdicts(&[relative_change(1.0, 1.04)], &[relative_change(1.0, 1.03)]), (false, true));
-    }
 }

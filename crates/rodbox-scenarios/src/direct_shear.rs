@@ -70,7 +70,8 @@
 //! PFC's local damping α = 0.7 throughout (`model.local_damping`, the paper used PFC2D and its
 //! default), no contact dashpots by default; the platen itself is undamped.
 
-use crate::common::{check_disks, mean, Control, Curve, QuasiStatic, ScenarioError};
+use crate::common::{check_disks, mean, Curve, QuasiStatic, RunControl, ScenarioError};
+use crate::scenario::Scenario;
 use rodbox_core::{check_positive, check_range, Disk, InputError, Real, Vec2};
 use rodbox_packing::{hexagonal, HexRows};
 use rodbox_sim::{SimSpec, Simulation};
@@ -98,13 +99,13 @@ pub enum DsPacking {
     /// the first row touching both side walls of a box `rods_per_layer·d` wide.
     Hexagonal {
         /// Rod diameter (m); default 0.006.
-        #[serde(default = "d_6mm")]
+        #[serde(default = "default_rod_diameter_m")]
         diameter_m: Real,
         /// Rods in the first (full) layer; default 10.
-        #[serde(default = "ten")]
+        #[serde(default = "default_rods_per_layer")]
         rods_per_layer: usize,
         /// Number of layers; default 6.
-        #[serde(default = "six")]
+        #[serde(default = "default_layers")]
         layers: usize,
     },
     /// Rods read from a CSV file (`x_m,y_m,radius_m`, optional `id`; or `_mm` units), in box
@@ -125,7 +126,11 @@ pub enum DsPacking {
 
 impl Default for DsPacking {
     fn default() -> Self {
-        DsPacking::Hexagonal { diameter_m: d_6mm(), rods_per_layer: ten(), layers: six() }
+        DsPacking::Hexagonal {
+            diameter_m: default_rod_diameter_m(),
+            rods_per_layer: default_rods_per_layer(),
+            layers: default_layers(),
+        }
     }
 }
 
@@ -134,26 +139,26 @@ impl Default for DsPacking {
 #[serde(deny_unknown_fields)]
 pub struct Consolidation {
     /// Global viscous drag per particle during the first stage (N·s/m); default 2.0.
-    #[serde(default = "two")]
+    #[serde(default = "default_consolidation_drag")]
     pub viscous_drag_n_s_per_m: Real,
     /// Duration of the drag stage (s); default 0.16.
-    #[serde(default = "t_drag")]
+    #[serde(default = "default_drag_duration_s")]
     pub drag_duration_s: Real,
     /// Duration of the free settling stage, model damping only (s); default 0.08.
-    #[serde(default = "t_settle")]
+    #[serde(default = "default_settle_duration_s")]
     pub settle_duration_s: Real,
     /// Window over which the reference platen height is averaged (s); default 0.016.
-    #[serde(default = "t_ref")]
+    #[serde(default = "default_reference_duration_s")]
     pub reference_duration_s: Real,
 }
 
 impl Default for Consolidation {
     fn default() -> Self {
         Self {
-            viscous_drag_n_s_per_m: two(),
-            drag_duration_s: t_drag(),
-            settle_duration_s: t_settle(),
-            reference_duration_s: t_ref(),
+            viscous_drag_n_s_per_m: default_consolidation_drag(),
+            drag_duration_s: default_drag_duration_s(),
+            settle_duration_s: default_settle_duration_s(),
+            reference_duration_s: default_reference_duration_s(),
         }
     }
 }
@@ -164,7 +169,7 @@ impl Default for Consolidation {
 pub struct DirectShearSpec {
     /// Normal stresses (kPa), one test each; default the paper's 27.24, 54.48, 108.96, 217.93
     /// (printed as kg/cm² in the paper, read as kPa: see the module docs).
-    #[serde(default = "paper_stresses")]
+    #[serde(default = "paper_normal_stresses_kpa")]
     pub normal_stresses_kpa: Vec<Real>,
     /// Initial packing; default the paper's 6 × 10 hexagonal specimen of 6 mm rods.
     #[serde(default)]
@@ -186,25 +191,25 @@ pub struct DirectShearSpec {
     #[serde(default)]
     pub gap_m: Real,
     /// Platen mass (kg); default 0.5.
-    #[serde(default = "half_kg")]
+    #[serde(default = "default_platen_mass_kg")]
     pub platen_mass_kg: Real,
     /// Whether the platen may tilt; default true (paper: "allowed to tilt").
-    #[serde(default = "yes")]
+    #[serde(default = "default_platen_rotate")]
     pub platen_rotate: bool,
     /// Initial gap between the top rod and the platen (m); default 0.2 mm.
-    #[serde(default = "platen_gap")]
+    #[serde(default = "default_platen_initial_gap_m")]
     pub platen_initial_gap_m: Real,
     /// Friction coefficient of the box walls and the platen; default 0 (frictionless).
     #[serde(default)]
     pub wall_friction: Real,
     /// Speed of the lower half (m/s); default 0.005 (I <= 7.9e-4 at 27.24 kPa).
-    #[serde(default = "speed")]
+    #[serde(default = "default_shear_speed_m_per_s")]
     pub shear_speed_m_per_s: Real,
     /// Shear displacement to reach (m); default 0.006.
-    #[serde(default = "six_mm")]
+    #[serde(default = "default_shear_displacement_m")]
     pub shear_displacement_m: Real,
     /// Shear displacement between records (m); default 1e-5.
-    #[serde(default = "record")]
+    #[serde(default = "default_record_interval_m")]
     pub record_interval_m: Real,
     /// Consolidation procedure.
     #[serde(default)]
@@ -240,46 +245,46 @@ impl DsEndFriction {
     }
 }
 
-fn paper_stresses() -> Vec<Real> {
+fn paper_normal_stresses_kpa() -> Vec<Real> {
     vec![27.24, 54.48, 108.96, 217.93]
 }
-fn d_6mm() -> Real {
+fn default_rod_diameter_m() -> Real {
     0.006
 }
-fn ten() -> usize {
+fn default_rods_per_layer() -> usize {
     10
 }
-fn six() -> usize {
+fn default_layers() -> usize {
     6
 }
-fn two() -> Real {
+fn default_consolidation_drag() -> Real {
     2.0
 }
-fn t_drag() -> Real {
+fn default_drag_duration_s() -> Real {
     0.16
 }
-fn t_settle() -> Real {
+fn default_settle_duration_s() -> Real {
     0.08
 }
-fn t_ref() -> Real {
+fn default_reference_duration_s() -> Real {
     0.016
 }
-fn half_kg() -> Real {
+fn default_platen_mass_kg() -> Real {
     0.5
 }
-fn yes() -> bool {
+fn default_platen_rotate() -> bool {
     true
 }
-fn platen_gap() -> Real {
+fn default_platen_initial_gap_m() -> Real {
     2e-4
 }
-fn speed() -> Real {
+fn default_shear_speed_m_per_s() -> Real {
     0.005
 }
-fn six_mm() -> Real {
+fn default_shear_displacement_m() -> Real {
     0.006
 }
-fn record() -> Real {
+fn default_record_interval_m() -> Real {
     1e-5
 }
 
@@ -291,19 +296,19 @@ pub fn default_model() -> SimSpec {
 impl Default for DirectShearSpec {
     fn default() -> Self {
         Self {
-            normal_stresses_kpa: paper_stresses(),
+            normal_stresses_kpa: paper_normal_stresses_kpa(),
             packing: DsPacking::default(),
             packing_disks: None,
             box_width_m: None,
             split_height_m: None,
             gap_m: 0.0,
-            platen_mass_kg: half_kg(),
+            platen_mass_kg: default_platen_mass_kg(),
             platen_rotate: true,
-            platen_initial_gap_m: platen_gap(),
+            platen_initial_gap_m: default_platen_initial_gap_m(),
             wall_friction: 0.0,
-            shear_speed_m_per_s: speed(),
-            shear_displacement_m: six_mm(),
-            record_interval_m: record(),
+            shear_speed_m_per_s: default_shear_speed_m_per_s(),
+            shear_displacement_m: default_shear_displacement_m(),
+            record_interval_m: default_record_interval_m(),
             consolidation: Consolidation::default(),
             snapshot_displacements_mm: Vec::new(),
             end_friction: None,
@@ -633,7 +638,7 @@ fn summarize(points: &[(Real, Real)]) -> Option<MohrCoulombSummary> {
 
 /// Runs the test: every normal stress in turn (sequentially; studies parallelise), each from a
 /// fresh specimen. A cancelled run returns what it has with `partial = true`.
-pub fn run(spec: &DirectShearSpec, ctl: &Control) -> Result<DirectShearResult, ScenarioError> {
+pub fn run(spec: &DirectShearSpec, ctl: &RunControl) -> Result<DirectShearResult, ScenarioError> {
     let t0 = Instant::now();
     spec.validate()?;
     let (disks, w, split) = spec.geometry()?;
@@ -666,15 +671,29 @@ pub fn run(spec: &DirectShearSpec, ctl: &Control) -> Result<DirectShearResult, S
     Ok(result)
 }
 
-fn run_one(
+/// One test's world at its normal stress and the step counts of its phases.
+struct TestRig {
+    world: Simulation,
+    /// Box width × rod length (m²).
+    area: Real,
+    d_mean: Real,
+    n_drag: u64,
+    n_settle: u64,
+    n_ref: u64,
+    per_record: u64,
+    n_records: u64,
+    /// Steps of all phases.
+    total: Real,
+}
+
+/// Builds the box at `sigma_kpa` and refuses a platen too light for the time step.
+fn build_test(
     spec: &DirectShearSpec,
     disks: &[Disk],
     w: Real,
     split: Real,
     sigma_kpa: Real,
-    ctl: &Control,
-    progress: &dyn Fn(Real, &str),
-) -> Result<(Option<ShearTest>, bool), ScenarioError> {
+) -> Result<TestRig, ScenarioError> {
     let thickness = spec.model.material.thickness;
     let area = w * thickness;
     let force = sigma_kpa * 1e3 * area;
@@ -685,7 +704,7 @@ fn run_one(
     if let Some(e) = &spec.end_friction {
         model.end_friction = e.at(sigma_kpa);
     }
-    let mut world = Simulation::new(model, disks, &walls)?;
+    let world = Simulation::new(model, disks, &walls)?;
     let dt = world.dt;
     // the platen on the top row is a mass on springs; refuse a platen too light for the time step
     // (with the stiffest tangent stiffness of the law: kn, or a Hertz law's bound)
@@ -708,73 +727,93 @@ fn run_one(
     let n_records = (spec.shear_displacement_m / (per_record as Real * v * dt)).ceil() as u64;
     let n_shear = per_record * n_records;
     let total = (n_drag + n_settle + n_ref + n_shear) as Real;
-    let chunk: u64 = 2000;
+    Ok(TestRig { world, area, d_mean, n_drag, n_settle, n_ref, per_record, n_records, total })
+}
 
-    // consolidation
+/// Consolidation under viscous drag, settling, then the reference window whose sums are
+/// returned; `None` when cancelled. `done` counts the steps.
+fn consolidate(
+    rig: &mut TestRig,
+    spec: &DirectShearSpec,
+    ctl: &RunControl,
+    progress: &dyn Fn(Real, &str),
+    done: &mut u64,
+) -> Result<Option<(Acc, ConsolidationState)>, ScenarioError> {
+    const CHUNK: u64 = 2000;
+    let c = &spec.consolidation;
+    let world = &mut rig.world;
     let base_drag = world.spec.viscous_drag;
-    let mut done: u64 = 0;
     for (stage, n, drag) in
-        [("consolidating", n_drag, c.viscous_drag_n_s_per_m + base_drag), ("settling", n_settle, base_drag)]
+        [("consolidating", rig.n_drag, c.viscous_drag_n_s_per_m + base_drag), ("settling", rig.n_settle, base_drag)]
     {
         world.set_viscous_drag(drag);
         let mut left = n;
         while left > 0 {
             if ctl.cancelled() {
-                return Ok((None, true));
+                return Ok(None);
             }
-            let m = left.min(chunk);
+            let m = left.min(CHUNK);
             world.run(m)?;
             left -= m;
-            done += m;
-            progress(done as Real / total, stage);
+            *done += m;
+            progress(*done as Real / rig.total, stage);
         }
     }
     let mut acc = Acc::default();
-    for _ in 0..n_ref {
+    for _ in 0..rig.n_ref {
         world.step()?;
-        acc.add(&world);
+        acc.add(world);
     }
-    done += n_ref;
+    *done += rig.n_ref;
     let nn = acc.n as Real;
-    let y_ref = acc.platen_y / nn;
     let cons = ConsolidationState {
-        platen_height_m: y_ref,
+        platen_height_m: acc.platen_y / nn,
         kinetic_energy_j: world.kinetic_energy(),
         unbalanced_force_ratio: world.unbalanced_force_ratio(),
-        platen_stress_kpa: acc.platen_f / nn / area * 1e-3,
+        platen_stress_kpa: acc.platen_f / nn / rig.area * 1e-3,
     };
-    let phase = format!("sigma_{sigma_kpa}kPa");
-    ctl.observe(&world, &format!("{phase}_consolidated"), 0, 1);
-    let mut snaps = vec![snapshot(&world, 0.0, 0.0)];
+    Ok(Some((acc, cons)))
+}
+
+/// What the shear phase leaves besides its curve.
+struct Sheared {
+    snapshots: Vec<Snapshot>,
+    cancelled: bool,
+    platen_f_sum: Real,
+    platen_f_n: usize,
+}
+
+/// Shearing: the lower half moves at the shear speed; one curve row per record interval, and the
+/// snapshots asked for.
+fn shear(
+    rig: &mut TestRig,
+    spec: &DirectShearSpec,
+    (phase, y_ref): (&str, Real),
+    curve: &mut Curve,
+    ctl: &RunControl,
+    progress: &dyn Fn(Real, &str),
+    done: &mut u64,
+) -> Result<Sheared, ScenarioError> {
+    let (area, world) = (rig.area, &mut rig.world);
+    let mut snapshots = vec![snapshot(world, 0.0, 0.0)];
     let mut snap_at: Vec<Real> = spec.snapshot_displacements_mm.clone();
     snap_at.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
     let mut snap_next = 0;
-    let mut curve = Curve::new(format!("sigma_{sigma_kpa}kPa"), &COLUMNS);
-    curve.push(vec![
-        0.0,
-        acc.upper / nn / area * 1e-3,
-        0.0,
-        -acc.lower / nn / area * 1e-3,
-        (acc.tilt / nn).to_degrees(),
-    ]);
-
-    // shearing
+    let v = spec.shear_speed_m_per_s;
     world.set_wall_control(LOWER, WallControl::Velocity { velocity: Vec2::new(v, 0.0), omega: 0.0 });
     let x0 = world.walls[LOWER].center.x;
-    let mut cancelled = false;
-    let mut platen_f_sum = 0.0;
-    let mut platen_f_n = 0usize;
-    for r in 0..n_records {
+    let mut s = Sheared { snapshots: Vec::new(), cancelled: false, platen_f_sum: 0.0, platen_f_n: 0 };
+    for r in 0..rig.n_records {
         if ctl.cancelled() {
-            cancelled = true;
+            s.cancelled = true;
             break;
         }
         let mut a = Acc::default();
-        for _ in 0..per_record {
+        for _ in 0..rig.per_record {
             world.step()?;
-            a.add(&world);
+            a.add(world);
         }
-        done += per_record;
+        *done += rig.per_record;
         let n = a.n as Real;
         let u = world.walls[LOWER].center.x - x0;
         curve.push(vec![
@@ -784,17 +823,30 @@ fn run_one(
             -a.lower / n / area * 1e-3,
             (a.tilt / n).to_degrees(),
         ]);
-        ctl.observe(&world, &phase, r as usize, n_records as usize);
+        ctl.observe(world, phase, r as usize, rig.n_records as usize);
         while snap_next < snap_at.len() && u * 1e3 >= snap_at[snap_next] - 1e-9 {
-            snaps.push(snapshot(&world, u * 1e3, (world.walls[PLATEN].center.y - y_ref) * 1e3));
+            snapshots.push(snapshot(world, u * 1e3, (world.walls[PLATEN].center.y - y_ref) * 1e3));
             snap_next += 1;
         }
-        platen_f_sum += a.platen_f;
-        platen_f_n += a.n;
+        s.platen_f_sum += a.platen_f;
+        s.platen_f_n += a.n;
         if r % 20 == 0 {
-            progress(done as Real / total, "shearing");
+            progress(*done as Real / rig.total, "shearing");
         }
     }
+    s.snapshots = snapshots;
+    Ok(s)
+}
+
+/// The test's numbers from its curve: peak, residual (last third), dilation, tilt.
+fn shear_test(
+    spec: &DirectShearSpec,
+    rig: &TestRig,
+    sigma_kpa: Real,
+    cons: ConsolidationState,
+    sheared: Sheared,
+    curve: Curve,
+) -> ShearTest {
     let col = |name: &str| curve.column(name).unwrap_or_default();
     let u = col(COLUMNS[0]);
     let tau = col(COLUMNS[1]);
@@ -808,7 +860,7 @@ fn run_one(
     let u_end = *u.last().unwrap_or(&0.0);
     let from = u_end * 2.0 / 3.0;
     let resid: Vec<Real> = u.iter().zip(&tau).filter(|(x, _)| **x >= from).map(|(_, t)| *t).collect();
-    let test = ShearTest {
+    ShearTest {
         normal_stress_kpa: sigma_kpa,
         peak_stress_kpa: peak,
         peak_displacement_mm: u[ipk],
@@ -817,63 +869,75 @@ fn run_one(
         max_dilation_mm: vert.iter().copied().fold(Real::NEG_INFINITY, Real::max),
         final_dilation_mm: *vert.last().unwrap_or(&0.0),
         max_tilt_deg: tilt.iter().map(|t| t.abs()).fold(0.0, Real::max),
-        mean_platen_stress_kpa: if platen_f_n > 0 {
-            platen_f_sum / platen_f_n as Real / area * 1e-3
+        mean_platen_stress_kpa: if sheared.platen_f_n > 0 {
+            sheared.platen_f_sum / sheared.platen_f_n as Real / rig.area * 1e-3
         } else {
             Real::NAN
         },
         consolidation: cons,
-        snapshots: snaps,
+        snapshots: sheared.snapshots,
         quasi_static: QuasiStatic::new(
-            v / (SHEAR_BAND_DIAMETERS * d_mean),
-            d_mean,
+            spec.shear_speed_m_per_s / (SHEAR_BAND_DIAMETERS * rig.d_mean),
+            rig.d_mean,
             sigma_kpa * 1e3,
             spec.model.material.density,
         ),
-        dt_s: dt,
-        steps: world.steps,
-        complete: !cancelled,
+        dt_s: rig.world.dt,
+        steps: rig.world.steps,
+        complete: !sheared.cancelled,
         curve,
-    };
-    Ok((Some(test), cancelled))
+    }
 }
 
-/// Quasi-static certification of a direct shear test: the same test at half the shear speed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ShearCertification {
-    /// Relative change of φ (peak envelope) at half speed.
-    pub phi_change: Option<Real>,
-    /// Largest relative change of a peak stress at half speed.
-    pub max_peak_change: Real,
-    /// Tolerance (0.03).
-    pub tolerance: Real,
-    /// True when every change is within the tolerance.
-    pub passed: bool,
-    /// The half-speed result.
-    pub half_speed: Box<DirectShearResult>,
-}
-
-/// Reruns `spec` at half the shear speed and compares with `full`.
-pub fn certify(
+/// One test at `sigma_kpa` from a fresh specimen: (the test, `None` when cancelled before
+/// shearing; whether it was cancelled).
+fn run_one(
     spec: &DirectShearSpec,
-    full: &DirectShearResult,
-    ctl: &Control,
-) -> Result<ShearCertification, ScenarioError> {
-    let mut half = spec.clone();
-    half.shear_speed_m_per_s *= 0.5;
-    let h = run(&half, ctl)?;
-    let rel = crate::common::relative_change;
-    let phi_change = match (&full.mohr_coulomb, &h.mohr_coulomb) {
-        (Some(a), Some(b)) => rel(a.phi_deg, b.phi_deg),
-        _ => None,
+    disks: &[Disk],
+    w: Real,
+    split: Real,
+    sigma_kpa: Real,
+    ctl: &RunControl,
+    progress: &dyn Fn(Real, &str),
+) -> Result<(Option<ShearTest>, bool), ScenarioError> {
+    let mut rig = build_test(spec, disks, w, split, sigma_kpa)?;
+    let mut done: u64 = 0;
+    let Some((acc, cons)) = consolidate(&mut rig, spec, ctl, progress, &mut done)? else {
+        return Ok((None, true));
     };
-    let max_peak_change = full
-        .tests
-        .iter()
-        .zip(&h.tests)
-        .filter_map(|(a, b)| rel(a.peak_stress_kpa, b.peak_stress_kpa))
-        .fold(0.0, Real::max);
-    let tolerance = crate::common::CERTIFY_TOLERANCE;
-    let passed = phi_change.is_none_or(|c| c <= tolerance) && max_peak_change <= tolerance;
-    Ok(ShearCertification { phi_change, max_peak_change, tolerance, passed, half_speed: Box::new(h) })
+    let (nn, area) = (acc.n as Real, rig.area);
+    let y_ref = cons.platen_height_m;
+    let phase = format!("sigma_{sigma_kpa}kPa");
+    ctl.observe(&rig.world, &format!("{phase}_consolidated"), 0, 1);
+    let mut curve = Curve::new(format!("sigma_{sigma_kpa}kPa"), &COLUMNS);
+    curve.push(vec![
+        0.0,
+        acc.upper / nn / area * 1e-3,
+        0.0,
+        -acc.lower / nn / area * 1e-3,
+        (acc.tilt / nn).to_degrees(),
+    ]);
+    let sheared = shear(&mut rig, spec, (&phase, y_ref), &mut curve, ctl, progress, &mut done)?;
+    let cancelled = sheared.cancelled;
+    Ok((Some(shear_test(spec, &rig, sigma_kpa, cons, sheared, curve)), cancelled))
+}
+
+impl Scenario for DirectShearSpec {
+    type Outcome = DirectShearResult;
+    fn validate(&self) -> Result<(), ScenarioError> {
+        DirectShearSpec::validate(self)
+    }
+    fn run(&self, ctl: &RunControl) -> Result<DirectShearResult, ScenarioError> {
+        run(self, ctl)
+    }
+    /// The shear speed.
+    fn at_speed(&self, factor: Real) -> Self {
+        let mut s = self.clone();
+        s.shear_speed_m_per_s *= factor;
+        s
+    }
+    /// The direct shear test has no jitter option (its default packing is a lattice).
+    fn jittered(&self, _k: u64) -> Option<Self> {
+        None
+    }
 }

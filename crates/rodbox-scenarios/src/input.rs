@@ -7,7 +7,7 @@
 //! (`packing.layers`). Files saved by spreadsheet programs or editors on Windows start with a
 //! UTF-8 byte-order mark; it is accepted.
 
-use crate::{biaxial, direct_shear, wall, ScenarioSpec};
+use crate::{ScenarioSpec, SCENARIO_NAMES};
 use rodbox_core::InputError;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
@@ -38,12 +38,9 @@ pub fn from_value_at<T: DeserializeOwned>(v: Value, prefix: &str) -> Result<T, I
     })
 }
 
-/// The scenario names a file may give in `"scenario"`.
-pub const SCENARIO_NAMES: &[&str] = &["direct_shear", "retaining_wall", "biaxial"];
-
 impl ScenarioSpec {
     /// Parses a scenario file's text (BOM accepted), naming the JSON path of any wrong field. It
-    /// does not validate ([`ScenarioSpec::validate`] does). `packing.type = "csv"` paths are the
+    /// does not validate ([`Scenario::validate`](crate::Scenario::validate) does). `packing.type = "csv"` paths are the
     /// caller's (the CLI resolves them relative to the file before calling
     /// [`ScenarioSpec::from_value`]).
     pub fn from_json_str(text: &str) -> Result<ScenarioSpec, InputError> {
@@ -71,16 +68,11 @@ impl ScenarioSpec {
                 })
             }
         };
-        Ok(match tag.as_str() {
-            "direct_shear" => ScenarioSpec::DirectShear(from_value_at::<direct_shear::DirectShearSpec>(v, "")?),
-            "retaining_wall" => ScenarioSpec::RetainingWall(from_value_at::<wall::WallTestSpec>(v, "")?),
-            "biaxial" => ScenarioSpec::Biaxial(from_value_at::<biaxial::BiaxialSpec>(v, "")?),
-            other => {
-                return Err(InputError::Invalid {
-                    field: "scenario".into(),
-                    message: format!("`{other}` is not a scenario; give one of {SCENARIO_NAMES:?}"),
-                })
-            }
+        ScenarioSpec::from_tagged(&tag, v).unwrap_or_else(|| {
+            Err(InputError::Invalid {
+                field: "scenario".into(),
+                message: format!("`{tag}` is not a scenario; give one of {SCENARIO_NAMES:?}"),
+            })
         })
     }
 }

@@ -11,7 +11,8 @@
 //! Coulomb (Rankine when δ = 0) coefficients are computed for the direct-shear φ (45.9° in the
 //! paper) or any φ the user gives, with δ = atan(μ_wall).
 
-use crate::common::{check_disks, mean, Control, Curve, QuasiStatic, ScenarioError};
+use crate::common::{check_disks, mean, Curve, QuasiStatic, RunControl, ScenarioError};
+use crate::scenario::Scenario;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rodbox_contact::DampingSpec;
@@ -117,7 +118,7 @@ pub struct WallTestSpec {
     #[serde(default)]
     pub model: SimSpec,
     /// Rod diameter (m), default 0.006.
-    #[serde(default = "default_d")]
+    #[serde(default = "default_diameter_m")]
     pub diameter: Real,
     /// Rods per layer, default 100.
     #[serde(default = "default_columns")]
@@ -171,7 +172,7 @@ pub struct WallTestSpec {
     #[serde(default)]
     pub wall_friction: Real,
     /// Height bins of the pressure profile.
-    #[serde(default = "default_bins")]
+    #[serde(default = "default_profile_bins")]
     pub profile_bins: usize,
     /// Settling ends when the unbalanced-force ratio drops below this.
     #[serde(default = "default_settle_ratio")]
@@ -188,7 +189,7 @@ pub struct WallTestSpec {
 }
 
 /// Rod diameter of the paper (m); shared by the backfill scenarios.
-pub(crate) fn default_d() -> Real {
+pub(crate) fn default_diameter_m() -> Real {
     0.006
 }
 fn default_columns() -> usize {
@@ -217,7 +218,7 @@ fn default_passive_ratio() -> Real {
 pub(crate) fn default_contact_damping() -> Real {
     0.2
 }
-fn default_bins() -> usize {
+fn default_profile_bins() -> usize {
     10
 }
 fn default_settle_ratio() -> Real {
@@ -231,8 +232,30 @@ fn default_samples() -> usize {
 }
 
 impl Default for WallTestSpec {
+    /// The paper's wall test, as a scenario file that gives no field.
     fn default() -> Self {
-        serde_json::from_str("{}").expect("defaults")
+        WallTestSpec {
+            model: SimSpec::default(),
+            diameter: default_diameter_m(),
+            columns: default_columns(),
+            layers: default_layers(),
+            packing: default_packing(),
+            mode: WallMode::default(),
+            active_speed_m_per_s: default_active_speed(),
+            passive_speed_m_per_s: default_passive_speed(),
+            active_max_ratio: default_active_ratio(),
+            passive_max_ratio: default_passive_ratio(),
+            loading_local_damping: 0.0,
+            contact_damping_ratio: default_contact_damping(),
+            initial_jitter_m: 0.0,
+            jitter_seed: 0,
+            wall_friction: 0.0,
+            profile_bins: default_profile_bins(),
+            settle_unbalanced_ratio: default_settle_ratio(),
+            settle_max_time_s: default_settle_time(),
+            samples: default_samples(),
+            theory: TheorySpec::default(),
+        }
     }
 }
 
@@ -598,7 +621,7 @@ fn run_branch(
     spec: &WallTestSpec,
     g: &Geometry,
     active: bool,
-    ctl: &Control,
+    ctl: &RunControl,
     progress: (Real, Real),
 ) -> Result<(Branch, bool), ScenarioError> {
     let t0 = std::time::Instant::now();
@@ -692,12 +715,9 @@ fn run_branch(
     ))
 }
 
-/// Runs the wall test.
-pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, ScenarioError> {
-    spec.validate()?;
-    let t0 = std::time::Instant::now();
-    let mut notes = Vec::new();
-    ctl.report(0.0, "packing");
+/// The backfill (jittered if asked) in its box, the box width, and the packing's porosity with its
+/// definition.
+fn build_world(spec: &WallTestSpec) -> Result<(Simulation, Real, Real, String), ScenarioError> {
     let (mut disks, packing_porosity, packing_def) = build_disks(spec)?;
     if spec.initial_jitter_m > 0.0 {
         let mut rng = Pcg64::seed_from_u64(spec.jitter_seed);
@@ -717,13 +737,15 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
         // 1-5 % of r in small boxes); the drag phase of settling below dissipates that energy
         model.initial_overlap_tolerance = model.initial_overlap_tolerance.max(0.2);
     }
-    let mut w = Simulation::new(model, &disks, &walls(width, h0, spec.wall_friction))?;
-    // settle under gravity until the unbalanced-force ratio is small
+    let w = Simulation::new(model, &disks, &walls(width, h0, spec.wall_friction))?;
+    Ok((w, width, packing_porosity, packing_def))
+}
+
+/// Settles under gravity until the unbalanced-force ratio is small: (settled, cancelled).
+fn settle(w: &mut Simulation, spec: &WallTestSpec, ctl: &RunControl) -> Result<(bool, bool), ScenarioError> {
     ctl.report(0.02, "settling");
     let max_steps = (spec.settle_max_time_s / w.dt) as u64;
     let chunk = 2000;
-    let mut settled = false;
-    let mut partial = false;
     // the first fifth of settling (at least 0.03 s) runs with a global viscous drag of time
     // constant 10 ms, which dissipates the small pre-stress of a generated random packing
     let mean_mass = w.p.mass.iter().sum::<Real>() / w.len().max(1) as Real;
@@ -735,29 +757,34 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
             w.set_viscous_drag(spec.model.viscous_drag);
         }
         if w.steps > drag_steps + 10 * chunk && w.unbalanced_force_ratio() < spec.settle_unbalanced_ratio {
-            settled = true;
-            break;
+            return Ok((true, false));
         }
         ctl.report(0.02 + 0.13 * w.steps as Real / max_steps as Real, "settling");
         if ctl.cancelled() {
-            partial = true;
-            break;
+            return Ok((false, true));
         }
     }
+    Ok((false, false))
+}
+
+/// The settled state: K0 from the mean wall force over a short window at rest, its pressure
+/// profile, the porosity of an interior window, and the theory for `theory.phi_deg`. The branches
+/// are left to [`run_branches`].
+fn at_rest(
+    w: &mut Simulation,
+    spec: &WallTestSpec,
+    width: Real,
+    packing: (Real, String),
+    (partial, mut notes): (bool, Vec<String>),
+    ctl: &RunControl,
+) -> Result<(WallTestResult, Geometry), ScenarioError> {
     let ubr = w.unbalanced_force_ratio();
-    if !settled && !partial {
-        notes.push(format!(
-            "settling stopped at the time limit {} s with unbalanced-force ratio {ubr:.2e} (target {:.1e})",
-            spec.settle_max_time_s, spec.settle_unbalanced_ratio
-        ));
-    }
     let settle_time = w.time;
-    let height = backfill_height(&w, 0.0, width, (spec.columns / 5).max(1));
+    let height = backfill_height(w, 0.0, width, (spec.columns / 5).max(1));
     let weight: Real = w.p.mass.iter().sum::<Real>() * w.spec.gravity.length();
     let g = Geometry { width, height, weight };
     let th = w.spec.material.thickness;
     let wall = w.wall_index(RIGHT).expect("retaining wall");
-    // K0 from the mean wall force over a short window at rest
     let mut f0 = 0.0;
     let nwin = 500;
     for _ in 0..nwin {
@@ -765,8 +792,8 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
         f0 += w.walls[wall].force.x;
     }
     let k0 = g.k_of(f0 / nwin as Real, th);
-    ctl.observe(&w, "at_rest", 0, 1);
-    let k0_profile = profile(&w, wall, height, spec.profile_bins);
+    ctl.observe(w, "at_rest", 0, 1);
+    let k0_profile = profile(w, wall, height, spec.profile_bins);
     let d = spec.diameter;
     let window = Rect::new(Vec2::new(2.0 * d, 2.0 * d), Vec2::new(width - 2.0 * d, (height - 2.0 * d).max(3.0 * d)));
     let settled_porosity = w.porosity(&window);
@@ -781,14 +808,14 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
             None
         }
     };
-    let mut result = WallTestResult {
+    let result = WallTestResult {
         spec: spec.clone(),
         particles: w.len(),
         height_m: height,
         width_m: width,
         unit_weight_n_per_m3: weight / (width * height * th),
-        packing_porosity,
-        packing_porosity_definition: packing_def,
+        packing_porosity: packing.0,
+        packing_porosity_definition: packing.1,
         settled_porosity,
         k0,
         k0_profile,
@@ -809,6 +836,18 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
         wall_s: 0.0,
         notes,
     };
+    Ok((result, g))
+}
+
+/// Runs the branches of `spec.mode` (active, then passive), each from the settled world `w`,
+/// into `result`.
+fn run_branches(
+    w: &Simulation,
+    spec: &WallTestSpec,
+    g: &Geometry,
+    result: &mut WallTestResult,
+    ctl: &RunControl,
+) -> Result<(), ScenarioError> {
     let mut dirs = Vec::new();
     if matches!(spec.mode, WallMode::Active | WallMode::Both) {
         dirs.push(true);
@@ -834,7 +873,7 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
             break;
         }
         let share = 0.85 * times[k] / tsum;
-        let (b, cancelled) = run_branch(&w, spec, &g, active, ctl, (start, share))?;
+        let (b, cancelled) = run_branch(w, spec, g, active, ctl, (start, share))?;
         start += share;
         if active {
             result.ka = Some(b.k_large_displacement);
@@ -856,233 +895,51 @@ pub fn run(spec: &WallTestSpec, ctl: &Control) -> Result<WallTestResult, Scenari
         result.branches.push(b);
         result.partial |= cancelled;
     }
+    Ok(())
+}
+
+/// Runs the wall test.
+pub fn run(spec: &WallTestSpec, ctl: &RunControl) -> Result<WallTestResult, ScenarioError> {
+    spec.validate()?;
+    let t0 = std::time::Instant::now();
+    let mut notes = Vec::new();
+    ctl.report(0.0, "packing");
+    let (mut w, width, packing_porosity, packing_def) = build_world(spec)?;
+    let (settled, partial) = settle(&mut w, spec, ctl)?;
+    if !settled && !partial {
+        notes.push(format!(
+            "settling stopped at the time limit {} s with unbalanced-force ratio {:.2e} (target {:.1e})",
+            spec.settle_max_time_s,
+            w.unbalanced_force_ratio(),
+            spec.settle_unbalanced_ratio
+        ));
+    }
+    let (mut result, g) = at_rest(&mut w, spec, width, (packing_porosity, packing_def), (partial, notes), ctl)?;
+    run_branches(&w, spec, &g, &mut result, ctl)?;
     result.wall_s = t0.elapsed().as_secs_f64();
     ctl.report(1.0, "done");
     Ok(result)
 }
 
-/// Quasi-static certification: the same test at half the wall speeds, and a twin at full speed
-/// whose rods were moved by 1e-6 d, to tell a rate effect from the chaotic scatter of one run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct WallCertification {
-    /// Relative change of K_a at half speed.
-    pub ka_change: Option<Real>,
-    /// Relative change of K_p (peak) at half speed.
-    pub kp_peak_change: Option<Real>,
-    /// Relative change of K_p (residual) at half speed.
-    pub kp_residual_change: Option<Real>,
-    /// Relative difference of K_a between the run and its jittered twin at the same speed.
-    #[serde(default)]
-    pub ka_scatter: Option<Real>,
-    /// The same for K_p (peak).
-    #[serde(default)]
-    pub kp_peak_scatter: Option<Real>,
-    /// The same for K_p (residual).
-    #[serde(default)]
-    pub kp_residual_scatter: Option<Real>,
-    /// Tolerance (0.03).
-    pub tolerance: Real,
-    /// True when every change is within the tolerance.
-    pub passed: bool,
-    /// True when every change is within max(tolerance, 2 × the twin's difference): the half-speed
-    /// run differs no more than the run differs from its own jittered twin, so no rate effect is
-    /// visible above the chaotic scatter (which a single run cannot get below).
-    #[serde(default)]
-    pub within_scatter: bool,
-    /// The half-speed result.
-    pub half_speed: Box<WallTestResult>,
-    /// The jittered full-speed twin.
-    #[serde(default)]
-    pub twin: Option<Box<WallTestResult>>,
-    /// The ensemble certification (`members` ≥ 2 paired runs), when asked for.
-    #[serde(default)]
-    pub ensemble: Option<EnsembleCertification>,
-}
-
-/// Certification of a chaotic run by an ensemble: `members` pairs of runs (full speed, half
-/// speed) of the same packing, pair k with its rods moved by 1e-6 d (jitter seed + k; pair 0 is
-/// the run itself and the plain half-speed run). One random-packing run cannot be certified to
-/// 3 %: a 1e-6 d jitter alone moves its K_p by 6-10 % (docs/validation.md). The paired mean
-/// change averages that chaotic scatter out, and its Student-t interval says how well.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EnsembleCertification {
-    /// Number of pairs.
-    pub members: usize,
-    /// K_a (active branch), when run.
-    pub ka: Option<EnsembleChange>,
-    /// K_p peak (passive branch), when run.
-    pub kp_peak: Option<EnsembleChange>,
-    /// K_p residual (passive branch), when run.
-    pub kp_residual: Option<EnsembleChange>,
-    /// Tolerance on the mean change (0.03).
-    pub tolerance: Real,
-    /// True when every 95 % interval of the mean change lies inside ±tolerance: certified.
-    pub passed: bool,
-    /// True when some 95 % interval excludes 0: a rate effect is detected.
-    pub rate_effect_detected: bool,
-}
-
-/// One coefficient's paired change over an ensemble.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EnsembleChange {
-    /// Mean at full speed (-).
-    pub mean_full: Real,
-    /// Mean at half speed (-).
-    pub mean_half: Real,
-    /// Mean paired change (half − full) / mean_full (-).
-    pub change: Real,
-    /// Its 95 % Student-t interval (-).
-    pub ci95: [Real; 2],
-    /// Relative sd of the full-speed members: the chaotic scatter of one run (-).
-    pub scatter_sd: Real,
-    /// The members' values at full speed (-).
-    pub full: Vec<Real>,
-    /// The members' values at half speed (-).
-    pub half: Vec<Real>,
-}
-
-impl EnsembleChange {
-    /// From paired values (`full[k]`, `half[k]`); `None` with fewer than 2 pairs.
-    pub fn from_pairs(full: &[Real], half: &[Real]) -> Option<Self> {
-        let n = full.len().min(half.len());
-        if n < 2 {
-            return None;
-        }
-        let (full, half) = (&full[..n], &half[..n]);
-        let m0 = mean(full);
-        if m0 == 0.0 || !m0.is_finite() {
-            return None;
-        }
-        let d: Vec<Real> = full.iter().zip(half).map(|(a, b)| (b - a) / m0).collect();
-        let ci = rodbox_theory::mean_ci95(&d).ok()?;
-        let sd = rodbox_theory::sample_std(full).ok()? / m0.abs();
-        Some(EnsembleChange {
-            mean_full: m0,
-            mean_half: mean(half),
-            change: ci.mean,
-            ci95: [ci.lo, ci.hi],
-            scatter_sd: sd,
-            full: full.to_vec(),
-            half: half.to_vec(),
-        })
+impl Scenario for WallTestSpec {
+    type Outcome = WallTestResult;
+    fn validate(&self) -> Result<(), ScenarioError> {
+        WallTestSpec::validate(self)
     }
-}
-
-/// Reruns `spec` at half speed and as a jittered twin at full speed, and compares with `full`.
-pub fn certify(spec: &WallTestSpec, full: &WallTestResult, ctl: &Control) -> Result<WallCertification, ScenarioError> {
-    let mut half = spec.clone();
-    half.active_speed_m_per_s *= 0.5;
-    half.passive_speed_m_per_s *= 0.5;
-    let h = run(&half, ctl)?;
-    let mut tw = spec.clone();
-    tw.initial_jitter_m = 1e-6 * spec.diameter;
-    tw.jitter_seed = spec.jitter_seed.wrapping_add(1);
-    let t = run(&tw, ctl)?;
-    let rel = |a: Option<Real>, b: Option<Real>| crate::common::relative_change(a?, b?);
-    let changes = [rel(full.ka, h.ka), rel(full.kp_peak, h.kp_peak), rel(full.kp_residual, h.kp_residual)];
-    let scatter = [rel(full.ka, t.ka), rel(full.kp_peak, t.kp_peak), rel(full.kp_residual, t.kp_residual)];
-    let tol = crate::common::CERTIFY_TOLERANCE;
-    let (passed, within_scatter) = crate::common::certify_verdicts(&changes, &scatter);
-    Ok(WallCertification {
-        ka_change: changes[0],
-        kp_peak_change: changes[1],
-        kp_residual_change: changes[2],
-        ka_scatter: scatter[0],
-        kp_peak_scatter: scatter[1],
-        kp_residual_scatter: scatter[2],
-        tolerance: tol,
-        passed,
-        within_scatter,
-        half_speed: Box::new(h),
-        twin: Some(Box::new(t)),
-        ensemble: None,
-    })
-}
-
-/// [`certify`], and with `members` ≥ 2 also the ensemble certification: pairs k = 1 ..
-/// members − 1 (full and half speed, jitter seed + k, pair 1's full run is the twin) run in
-/// parallel on the current rayon pool; results do not depend on the thread count.
-pub fn certify_ensemble(
-    spec: &WallTestSpec,
-    full: &WallTestResult,
-    members: usize,
-    ctl: &Control,
-) -> Result<WallCertification, ScenarioError> {
-    use rayon::prelude::*;
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    if members > 1000 {
-        return Err(InputError::OutOfRange {
-            field: "certify members".into(),
-            value: members as Real,
-            allowed: "1 ..= 1000".into(),
-        }
-        .into());
+    fn run(&self, ctl: &RunControl) -> Result<WallTestResult, ScenarioError> {
+        run(self, ctl)
     }
-    let mut c = certify(spec, full, ctl)?;
-    if members < 2 {
-        return Ok(c);
-    }
-    let jittered = |k: usize, speed: Real| {
-        let mut s = spec.clone();
-        s.initial_jitter_m = 1e-6 * spec.diameter;
-        s.jitter_seed = spec.jitter_seed.wrapping_add(k as u64);
-        s.active_speed_m_per_s *= speed;
-        s.passive_speed_m_per_s *= speed;
+    /// Both wall speeds.
+    fn at_speed(&self, factor: Real) -> Self {
+        let mut s = self.clone();
+        s.active_speed_m_per_s *= factor;
+        s.passive_speed_m_per_s *= factor;
         s
-    };
-    let mut jobs: Vec<(usize, bool, WallTestSpec)> = Vec::new();
-    for k in 1..members {
-        if k > 1 {
-            jobs.push((k, false, jittered(k, 1.0)));
-        }
-        jobs.push((k, true, jittered(k, 0.5)));
     }
-    let quiet = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
-    let done = AtomicUsize::new(0);
-    let total = jobs.len();
-    let runs: Vec<Result<WallTestResult, ScenarioError>> = jobs
-        .par_iter()
-        .map(|(_, _, s)| {
-            let r = run(s, &quiet);
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            ctl.report(d as Real / total as Real, "ensemble");
-            r
-        })
-        .collect();
-    let mut fulls: Vec<&WallTestResult> = vec![full];
-    let mut halves: Vec<&WallTestResult> = vec![&c.half_speed];
-    let twin = c.twin.as_deref().expect("certify runs a twin");
-    fulls.push(twin);
-    let mut partial = false;
-    for ((_, is_half, _), r) in jobs.iter().zip(&runs) {
-        let r = r.as_ref().map_err(|e| ScenarioError::Theory(format!("ensemble member: {e}")))?;
-        partial |= r.partial;
-        if *is_half {
-            halves.push(r);
-        } else {
-            fulls.push(r);
-        }
+    fn jittered(&self, k: u64) -> Option<Self> {
+        let mut s = self.clone();
+        s.initial_jitter_m = 1e-6 * self.diameter;
+        s.jitter_seed = self.jitter_seed.wrapping_add(k);
+        Some(s)
     }
-    let col = |rs: &[&WallTestResult], f: fn(&WallTestResult) -> Option<Real>| -> Option<Vec<Real>> {
-        rs.iter().map(|r| f(r)).collect()
-    };
-    let change = |f: fn(&WallTestResult) -> Option<Real>| match (col(&fulls, f), col(&halves, f)) {
-        (Some(a), Some(b)) => EnsembleChange::from_pairs(&a, &b),
-        _ => None,
-    };
-    let (ka, kp_peak, kp_residual) = (change(|r| r.ka), change(|r| r.kp_peak), change(|r| r.kp_residual));
-    let tol = crate::common::CERTIFY_TOLERANCE;
-    let all = [&ka, &kp_peak, &kp_residual];
-    let passed = !partial && all.iter().all(|e| e.as_ref().is_none_or(|e| e.ci95[0] >= -tol && e.ci95[1] <= tol));
-    let rate_effect_detected = all.iter().any(|e| e.as_ref().is_some_and(|e| e.ci95[0] > 0.0 || e.ci95[1] < 0.0));
-    c.ensemble = Some(EnsembleCertification {
-        members: fulls.len().min(halves.len()),
-        ka,
-        kp_peak,
-        kp_residual,
-        tolerance: tol,
-        passed,
-        rate_effect_detected,
-    });
-    Ok(c)
 }

@@ -5,7 +5,7 @@
 use rodbox_contact::ContactLawSpec;
 use rodbox_scenarios::biaxial::{self, BiaxialResult, BiaxialSpec};
 use rodbox_scenarios::wall::BackfillPacking;
-use rodbox_scenarios::{Control, ScenarioSpec};
+use rodbox_scenarios::{RunControl, Scenario, ScenarioSpec};
 
 /// 12 × 12 rods at σ3 = 10 kPa, sheared at 0.2/s to 6 % (I ≈ 6e-4): a few seconds per run.
 fn small(seed: u64) -> BiaxialSpec {
@@ -35,7 +35,7 @@ fn consolidation_holds_sigma3_on_every_wall() {
     let mut s = small(1);
     s.confining_stress_pa = 1250.0;
     s.max_axial_strain = 1e-3;
-    let r = biaxial::run(&s, &Control::default()).unwrap();
+    let r = biaxial::run(&s, &RunControl::default()).unwrap();
     let c = &r.consolidation;
     assert!(c.converged, "{c:?}");
     for (name, v) in [
@@ -55,7 +55,7 @@ fn consolidation_holds_sigma3_on_every_wall() {
 
 #[test]
 fn shear_is_quasi_static_and_keeps_sigma3() {
-    let r = biaxial::run(&small(1), &Control::default()).unwrap();
+    let r = biaxial::run(&small(1), &RunControl::default()).unwrap();
     assert!(!r.partial && r.stopped_by.is_none(), "{:?}", r.notes);
     assert!(!r.quasi_static.flagged, "{:?}", r.quasi_static);
     let (eps, s1, s1b, s3) = (
@@ -110,7 +110,7 @@ fn mean_phi(mu: f64) -> f64 {
         s.layers = 16;
         s.max_axial_strain = 0.08;
         s.samples = 80;
-        let r = biaxial::run(&s, &Control::default()).unwrap();
+        let r = biaxial::run(&s, &RunControl::default()).unwrap();
         let (eps, phi) = (column(&r, "axial_strain"), column(&r, "phi_mob_deg"));
         let p: Vec<f64> = eps.iter().zip(&phi).filter(|(e, _)| **e > 0.01).map(|(_, p)| *p).collect();
         sum += p.iter().sum::<f64>() / p.len() as f64;
@@ -160,7 +160,7 @@ fn bad_input_names_the_field() {
 
 #[test]
 fn cancelled_run_is_partial() {
-    let ctl = Control::default();
+    let ctl = RunControl::default();
     ctl.cancel.store(true, std::sync::atomic::Ordering::SeqCst);
     let r = biaxial::run(&small(1), &ctl).unwrap();
     assert!(r.partial);

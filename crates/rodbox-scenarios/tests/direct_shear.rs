@@ -7,7 +7,7 @@
 //! -- --ignored --nocapture explore`.
 
 use rodbox_scenarios::direct_shear::{run, DirectShearResult, DirectShearSpec, DsPacking};
-use rodbox_scenarios::{Control, ScenarioSpec};
+use rodbox_scenarios::{RunControl, Scenario, ScenarioSpec};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
@@ -84,7 +84,7 @@ fn validation_names_fields() {
     assert!(e.contains("rows"), "{e}");
     // a CSV packing without parsed disks is refused with a pointer to packing_disks
     let s = DirectShearSpec { packing: DsPacking::Csv { path: "x.csv".into() }, ..Default::default() };
-    let e = run(&s, &Control::default()).unwrap_err().to_string();
+    let e = run(&s, &RunControl::default()).unwrap_err().to_string();
     assert!(e.contains("packing_disks"), "{e}");
     // the CLI's form of a CSV packing: the parsed disks in the packing itself
     let csv = "id,x_m,y_m,radius_m\n0,0.003,0.003,0.003\n1,0.009,0.003,0.003\n2,0.006,0.0082,0.003\n";
@@ -116,7 +116,7 @@ fn study_file_parses() {
 
 #[test]
 fn reduced_run_peaks_softens_and_dilates() {
-    let r = run(&reduced(), &Control::default()).unwrap();
+    let r = run(&reduced(), &RunControl::default()).unwrap();
     eprintln!("{}", summary(&r));
     assert!(!r.partial);
     assert_eq!(r.tests.len(), 2);
@@ -184,12 +184,12 @@ fn end_friction_is_carried_by_the_plates_and_bounded_by_the_cap() {
     assert_eq!(e.at(108.96).pressure_pa, 0.5 * 108.96e3);
     let (disks, w, _) = short().geometry().unwrap();
     let cap: f64 = disks.iter().map(|d| e.at(108.96).force_cap(d.radius)).sum::<f64>() / (w * 0.06) * 1e-3;
-    let off = plate_share_kpa(&run(&short(), &Control::default()).unwrap());
+    let off = plate_share_kpa(&run(&short(), &RunControl::default()).unwrap());
     assert!(off.abs() < 0.02 * cap, "without end friction the halves balance: {off}");
     for alpha in [0.0, 0.7] {
         let mut s = DirectShearSpec { end_friction: Some(e), ..short() };
         s.model.local_damping = alpha;
-        let on = plate_share_kpa(&run(&s, &Control::default()).unwrap());
+        let on = plate_share_kpa(&run(&s, &RunControl::default()).unwrap());
         eprintln!("alpha {alpha}: plate share off {off:.3} kPa, on {on:.3} kPa, cap {cap:.2} kPa");
         assert!(
             // local damping sees the end friction too, so the plates never carry more than the cap
@@ -207,9 +207,9 @@ fn end_friction_is_carried_by_the_plates_and_bounded_by_the_cap() {
 #[test]
 fn cancel_returns_partial() {
     let calls = Arc::new(AtomicUsize::new(0));
-    let ctl = Control::default();
+    let ctl = RunControl::default();
     let (c2, cancel) = (calls.clone(), ctl.cancel.clone());
-    let ctl = Control {
+    let ctl = RunControl {
         progress: Some(Arc::new(move |f, phase: &str| {
             c2.fetch_add(1, Ordering::Relaxed);
             assert!((0.0..=1.0).contains(&f), "{f} {phase}");
@@ -236,7 +236,7 @@ fn cancel_returns_partial() {
 #[test]
 #[cfg_attr(debug_assertions, ignore)]
 fn paper_full_test() {
-    let r = run(&DirectShearSpec::default(), &Control::default()).unwrap();
+    let r = run(&DirectShearSpec::default(), &RunControl::default()).unwrap();
     eprintln!("zero gap (paper rig):\n{}", summary(&r));
     let mc = r.mohr_coulomb.unwrap();
     for t in &r.tests {
@@ -248,7 +248,7 @@ fn paper_full_test() {
     assert!(r.tests[0].peak_displacement_mm > 1.4 && r.tests[0].peak_displacement_mm < 2.6);
     assert!(mc.c_kpa > 15.0, "{mc:?}");
     let gap = DirectShearSpec { gap_m: 0.001, ..Default::default() };
-    let r = run(&gap, &Control::default()).unwrap();
+    let r = run(&gap, &RunControl::default()).unwrap();
     eprintln!("gap 1 mm:\n{}", summary(&r));
     let mc = r.mohr_coulomb.unwrap();
     assert!((mc.phi_deg - 38.7).abs() < 2.0, "{mc:?}");

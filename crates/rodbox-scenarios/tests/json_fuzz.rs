@@ -2,7 +2,7 @@
 //! never panic: the reader is the first thing hostile input meets.
 
 use proptest::prelude::*;
-use rodbox_scenarios::ScenarioSpec;
+use rodbox_scenarios::{Scenario, ScenarioSpec};
 
 const FILES: &[&str] = &[
     include_str!("../../../studies/direct-shear.json"),
@@ -61,4 +61,13 @@ fn every_shipped_scenario_reads_and_validates() {
         // and the same as serde's own reading of the tagged enum
         assert_eq!(s, serde_json::from_str::<ScenarioSpec>(f).unwrap());
     }
+}
+
+/// `Default` of every spec is what a scenario file that gives no field reads as.
+#[test]
+fn defaults_are_the_empty_file() {
+    use rodbox_scenarios::{biaxial::BiaxialSpec, direct_shear::DirectShearSpec, wall::WallTestSpec};
+    assert_eq!(WallTestSpec::default(), serde_json::from_str::<WallTestSpec>("{}").unwrap());
+    assert_eq!(BiaxialSpec::default(), serde_json::from_str::<BiaxialSpec>("{}").unwrap());
+    assert_eq!(DirectShearSpec::default(), serde_json::from_str::<DirectShearSpec>("{}").unwrap());
 }

@@ -2,7 +2,7 @@
 //! bad input named, cancellation gives a partial result.
 
 use rodbox_scenarios::wall::{self, BackfillPacking, WallTestSpec};
-use rodbox_scenarios::{Control, ScenarioSpec};
+use rodbox_scenarios::{certify, RunControl, Scenario, ScenarioSpec};
 
 fn small(seed: u64) -> WallTestSpec {
     let mut s = WallTestSpec::default();
@@ -21,7 +21,7 @@ fn small(seed: u64) -> WallTestSpec {
 
 #[test]
 fn random_backfill_orders_ka_k0_kp() {
-    let r = wall::run(&small(1), &Control::default()).unwrap();
+    let r = wall::run(&small(1), &RunControl::default()).unwrap();
     let (ka, kp) = (r.ka.unwrap(), r.kp_peak.unwrap());
     assert!(ka < r.k0 && r.k0 < kp, "K_a {ka}, K0 {}, K_p {kp}", r.k0);
     assert!(!r.partial);
@@ -43,8 +43,8 @@ fn random_backfill_orders_ka_k0_kp() {
 fn same_seed_same_result() {
     let mut s = small(2);
     s.mode = wall::WallMode::AtRest;
-    let a = wall::run(&s, &Control::default()).unwrap();
-    let b = wall::run(&s, &Control::default()).unwrap();
+    let a = wall::run(&s, &RunControl::default()).unwrap();
+    let b = wall::run(&s, &RunControl::default()).unwrap();
     assert_eq!(a.k0.to_bits(), b.k0.to_bits());
 }
 
@@ -64,7 +64,7 @@ fn bad_input_names_the_field() {
 
 #[test]
 fn cancelled_run_is_partial() {
-    let ctl = Control::default();
+    let ctl = RunControl::default();
     ctl.cancel.store(true, std::sync::atomic::Ordering::SeqCst);
     let r = wall::run(&small(1), &ctl).unwrap();
     assert!(r.partial);
@@ -88,8 +88,8 @@ fn ordered_packing_passive_exceeds_random() {
     ordered.mode = wall::WallMode::Passive;
     let mut random = small(1);
     random.mode = wall::WallMode::Passive;
-    let o = wall::run(&ordered, &Control::default()).unwrap();
-    let r = wall::run(&random, &Control::default()).unwrap();
+    let o = wall::run(&ordered, &RunControl::default()).unwrap();
+    let r = wall::run(&random, &RunControl::default()).unwrap();
     assert!(o.kp_peak.unwrap() > 2.0 * r.kp_peak.unwrap(), "ordered {:?} vs random {:?}", o.kp_peak, r.kp_peak);
     // the exact lattice carries no horizontal stress at rest: K0 = 0 up to rounding
     assert!(o.k0.abs() < 1e-6, "square-lattice K0 = {}", o.k0);
@@ -103,8 +103,8 @@ fn imperfect_square_lattice_carries_lateral_stress() {
     let mut s = small(1);
     s.packing = BackfillPacking::Square { diameter_spread_m: 1e-4, seed: 3 };
     s.mode = wall::WallMode::AtRest;
-    let a = wall::run(&s, &Control::default()).unwrap();
-    let b = wall::run(&s, &Control::default()).unwrap();
+    let a = wall::run(&s, &RunControl::default()).unwrap();
+    let b = wall::run(&s, &RunControl::default()).unwrap();
     assert_eq!(a.k0.to_bits(), b.k0.to_bits());
     // diameters uniform in [d - 0.1 mm, d] at spacing d: E[d_i²] = d² - d·s + s²/3
     let (d, sp) = (0.006_f64, 1e-4_f64);
@@ -123,12 +123,12 @@ fn observer_sees_every_sample() {
     use std::sync::{Arc, Mutex};
     let seen: Arc<Mutex<Vec<(String, usize, usize)>>> = Arc::default();
     let s2 = seen.clone();
-    let ctl = Control {
+    let ctl = RunControl {
         observer: Some(Arc::new(move |w, phase, k, n| {
             assert!(!w.is_empty());
             s2.lock().unwrap().push((phase.to_string(), k, n));
         })),
-        ..Control::default()
+        ..RunControl::default()
     };
     let r = wall::run(&small(1), &ctl).unwrap();
     let seen = seen.lock().unwrap();
@@ -145,8 +145,8 @@ fn observer_sees_every_sample() {
 fn certify_compares_half_speed_with_the_runs_own_scatter() {
     let mut s = small(1);
     s.mode = wall::WallMode::Passive;
-    let full = wall::run(&s, &Control::default()).unwrap();
-    let c = wall::certify(&s, &full, &Control::default()).unwrap();
+    let full = wall::run(&s, &RunControl::default()).unwrap();
+    let c = certify(&s, &full, 1, &RunControl::default()).unwrap();
     assert_eq!(c.half_speed.branches[0].speed_m_per_s, 0.5 * s.passive_speed_m_per_s);
     let twin = c.twin.as_ref().unwrap();
     assert_eq!(twin.spec.initial_jitter_m, 1e-6 * s.diameter);
@@ -155,13 +155,16 @@ fn certify_compares_half_speed_with_the_runs_own_scatter() {
     // the jitter, and the twin's results differ (that difference is the scatter being measured)
     assert!((twin.height_m - full.height_m).abs() < 2e-2 * full.height_m, "{} vs {}", twin.height_m, full.height_m);
     assert_ne!(twin.k0.to_bits(), full.k0.to_bits());
-    let (ch, sc) = (c.kp_peak_change.unwrap(), c.kp_peak_scatter.unwrap());
+    let names: Vec<&str> = c.changes.iter().map(|x| x.name.as_str()).collect();
+    assert_eq!(names, ["ka", "kp_peak", "kp_residual"]);
+    assert!(c.changes[0].change.is_none(), "no active branch was run");
+    let (peak, residual) = (&c.changes[1], &c.changes[2]);
+    let (ch, sc) = (peak.change.unwrap(), peak.scatter.unwrap());
     let expect = (c.half_speed.kp_peak.unwrap() - full.kp_peak.unwrap()).abs() / full.kp_peak.unwrap();
     assert!((ch - expect).abs() < 1e-12);
-    assert_eq!(c.passed, ch <= 0.03 && c.kp_residual_change.unwrap() <= 0.03);
-    let ok = ch <= 0.03f64.max(2.0 * sc)
-        && c.kp_residual_change.unwrap() <= 0.03f64.max(2.0 * c.kp_residual_scatter.unwrap());
-    assert_eq!(c.within_scatter, ok);
+    assert_eq!(c.passed, ch <= 0.03 && residual.change.unwrap() <= 0.03);
+    let ok = ch <= 0.03f64.max(2.0 * sc) && residual.change.unwrap() <= 0.03f64.max(2.0 * residual.scatter.unwrap());
+    assert_eq!(c.within_scatter, Some(ok));
 }
 
 /// The ensemble certification: pairs (full, half speed) of jittered twins, run in parallel; pair 0
@@ -171,13 +174,14 @@ fn certify_compares_half_speed_with_the_runs_own_scatter() {
 fn ensemble_certification_pairs_jittered_twins() {
     let mut s = small(1);
     s.mode = wall::WallMode::Passive;
-    let full = wall::run(&s, &Control::default()).unwrap();
+    let full = wall::run(&s, &RunControl::default()).unwrap();
     let pool = |t: usize| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
-    let c = pool(2).install(|| wall::certify_ensemble(&s, &full, 3, &Control::default())).unwrap();
+    let c = pool(2).install(|| certify(&s, &full, 3, &RunControl::default())).unwrap();
     let e = c.ensemble.as_ref().expect("ensemble");
     assert_eq!(e.members, 3);
-    let kp = e.kp_peak.as_ref().expect("passive K_p");
-    assert!(e.ka.is_none(), "no active branch was run");
+    let named = |name: &str| e.changes.iter().find(|x| x.name == name).unwrap().change.clone();
+    let kp = named("kp_peak").expect("passive K_p");
+    assert!(named("ka").is_none(), "no active branch was run");
     assert_eq!(kp.full[0].to_bits(), full.kp_peak.unwrap().to_bits());
     assert_eq!(kp.half[0].to_bits(), c.half_speed.kp_peak.unwrap().to_bits());
     assert_eq!(kp.full[1].to_bits(), c.twin.as_ref().unwrap().kp_peak.unwrap().to_bits());
@@ -190,12 +194,12 @@ fn ensemble_certification_pairs_jittered_twins() {
     let sd = (d.iter().map(|x| (x - md).powi(2)).sum::<f64>() / 2.0).sqrt();
     let hw = 4.302652729911275 * sd / 3f64.sqrt(); // t(0.975, 2)
     assert!((kp.ci95[1] - kp.ci95[0] - 2.0 * hw).abs() < 1e-9 * (1.0 + hw), "{:?} vs ±{hw}", kp.ci95);
-    let all = [e.kp_peak.as_ref().unwrap(), e.kp_residual.as_ref().unwrap()];
+    let all = [kp.clone(), named("kp_residual").unwrap()];
     assert_eq!(e.passed, all.iter().all(|x| x.ci95[0] >= -0.03 && x.ci95[1] <= 0.03));
     assert_eq!(e.rate_effect_detected, all.iter().any(|x| x.ci95[0] > 0.0 || x.ci95[1] < 0.0));
     // the same members on one thread
-    let c1 = pool(1).install(|| wall::certify_ensemble(&s, &full, 3, &Control::default())).unwrap();
-    let k1 = c1.ensemble.unwrap().kp_peak.unwrap();
+    let c1 = pool(1).install(|| certify(&s, &full, 3, &RunControl::default())).unwrap();
+    let k1 = c1.ensemble.unwrap().changes[1].change.clone().unwrap();
     assert_eq!(
         k1.full.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
         kp.full.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
@@ -207,6 +211,25 @@ fn ensemble_certification_pairs_jittered_twins() {
     assert!(serde_json::to_string(&c).unwrap().find("NaN").is_none());
 }
 
+/// A scenario without a jitter option (direct shear) has no twin and refuses an ensemble.
+#[test]
+fn a_scenario_without_jitter_certifies_against_half_speed_only() {
+    use rodbox_scenarios::direct_shear::DirectShearSpec;
+    let s = DirectShearSpec::default();
+    let e = certify(&s, &Default::default(), 2, &RunControl::default()).unwrap_err().to_string();
+    assert!(e.contains("certify members") && e.contains("jitter"), "{e}");
+    let e = certify(&small(1), &wall::run(&small(1), &cancelled()).unwrap(), 1001, &RunControl::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("1 ..= 1000"), "{e}");
+}
+
+fn cancelled() -> RunControl {
+    let c = RunControl::default();
+    c.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+    c
+}
+
 /// Gravity deposition: rods poured from a loose grid settle into a packing whose porosity is that
 /// of the deposition (paper size gives 20.7 %, docs/validation.md); same seed, same bits.
 #[test]
@@ -215,8 +238,8 @@ fn deposited_backfill_settles_reproducibly() {
     s.packing = BackfillPacking::Deposited { seed: 4, dispersion: 0.0 };
     s.mode = wall::WallMode::AtRest;
     s.settle_max_time_s = 0.4;
-    let a = wall::run(&s, &Control::default()).unwrap();
-    let b = wall::run(&s, &Control::default()).unwrap();
+    let a = wall::run(&s, &RunControl::default()).unwrap();
+    let b = wall::run(&s, &RunControl::default()).unwrap();
     assert_eq!(a.k0.to_bits(), b.k0.to_bits());
     // the loose grid (spacing 1.25 d) is far looser than the settled backfill
     assert!(a.packing_porosity > 0.4, "{}", a.packing_porosity);

@@ -87,10 +87,10 @@ pub struct StudySpec {
     #[serde(default = "default_seeds")]
     pub seeds: Vec<u64>,
     /// Include the ordered (square-lattice) packing.
-    #[serde(default = "yes")]
+    #[serde(default = "included_by_default")]
     pub ordered: bool,
     /// Include random packings.
-    #[serde(default = "yes")]
+    #[serde(default = "included_by_default")]
     pub random: bool,
     /// Diameter study: domain sizing.
     #[serde(default)]
@@ -103,7 +103,7 @@ pub struct StudySpec {
 fn default_seeds() -> Vec<u64> {
     vec![1, 2, 3]
 }
-fn yes() -> bool {
+fn included_by_default() -> bool {
     true
 }
 

@@ -1,12 +1,14 @@
-//! Report of a direct shear test (curves.csv, report.md, SVG plots).
-use crate::output::write_atomic;
-use anyhow::Result;
-use rodbox_plot::{Chart, Series};
-use rodbox_scenarios::direct_shear::DirectShearResult;
-use std::path::Path;
+//! The report of a direct shear test: shear stress and dilation against the shear displacement,
+//! the Mohr-Coulomb envelope of the peaks.
 
-/// Writes curves.csv, report.md and plots of a direct shear result.
-pub fn write(dir: &Path, r: &DirectShearResult) -> Result<()> {
+use crate::direct_shear::DirectShearResult;
+use crate::scenario::{Outcome, Quantity, ReportFile};
+use crate::Curve;
+use rodbox_plot::{Chart, Series};
+
+/// The report of a direct shear test: curves.csv, shear_stress.svg, dilation.svg, envelope.svg, report.md.
+pub fn files(r: &DirectShearResult) -> Vec<ReportFile> {
+    let mut files = Vec::new();
     let mut csv = String::new();
     for (k, t) in r.tests.iter().enumerate() {
         if k == 0 {
@@ -17,7 +19,7 @@ pub fn write(dir: &Path, r: &DirectShearResult) -> Result<()> {
             csv.push_str(&format!("{},{}\n", t.normal_stress_kpa, cells.join(",")));
         }
     }
-    write_atomic(&dir.join("curves.csv"), &csv)?;
+    files.push(ReportFile::new("curves.csv", csv));
     let mut tau = Chart::new("Direct shear: shear stress", "shear displacement (mm)", "shear stress τ (kPa)");
     let mut dil = Chart::new(
         "Direct shear: platen displacement (+ = dilation)",
@@ -32,8 +34,8 @@ pub fn write(dir: &Path, r: &DirectShearResult) -> Result<()> {
         tau = tau.series(Series::line(name.clone(), u.iter().copied().zip(s)));
         dil = dil.series(Series::line(name, u.into_iter().zip(v)));
     }
-    write_atomic(&dir.join("shear_stress.svg"), &tau.to_svg())?;
-    write_atomic(&dir.join("dilation.svg"), &dil.to_svg())?;
+    files.push(ReportFile::new("shear_stress.svg", tau.to_svg()));
+    files.push(ReportFile::new("dilation.svg", dil.to_svg()));
     let mut env =
         Chart::new("Mohr-Coulomb envelope of the peaks", "normal stress σ_n (kPa)", "peak shear stress τ (kPa)");
     let pts: Vec<(f64, f64)> = r.tests.iter().map(|t| (t.normal_stress_kpa, t.peak_stress_kpa)).collect();
@@ -51,7 +53,7 @@ pub fn write(dir: &Path, r: &DirectShearResult) -> Result<()> {
         });
         env = env.series(Series::dashed("paper: τ = σ tan 45.9°", paper));
     }
-    write_atomic(&dir.join("envelope.svg"), &env.to_svg())?;
+    files.push(ReportFile::new("envelope.svg", env.to_svg()));
     let mut md = String::from("# Direct shear test\n\n");
     if r.partial {
         md.push_str("> **Partial result**: the run was interrupted before the end.\n\n");
@@ -87,5 +89,36 @@ pub fn write(dir: &Path, r: &DirectShearResult) -> Result<()> {
         ));
     }
     md.push_str("\n![shear stress](shear_stress.svg)\n\n![dilation](dilation.svg)\n\n![envelope](envelope.svg)\n\nSee docs/validation.md for why the default rig does not reach the paper's 45.9°.\n");
-    write_atomic(&dir.join("report.md"), &md)
+    files.push(ReportFile::new("report.md", md));
+    files
+}
+
+impl Outcome for DirectShearResult {
+    fn partial(&self) -> bool {
+        self.partial
+    }
+    fn headline(&self) -> String {
+        let mc = serde_json::to_value(self.mohr_coulomb).map(|v| v.to_string()).unwrap_or_default();
+        format!("Mohr-Coulomb: {mc}")
+    }
+    fn numbers(&self) -> Vec<Quantity> {
+        vec![
+            Quantity::new("phi_deg", self.mohr_coulomb.map(|m| m.phi_deg)),
+            Quantity::new("c_kpa", self.mohr_coulomb.map(|m| m.c_kpa)),
+            Quantity::new("phi_origin_deg", self.phi_origin_deg),
+        ]
+    }
+    /// φ of the peak envelope, then the peak stress of each test.
+    fn certified(&self) -> Vec<Quantity> {
+        let peaks = self.tests.iter().map(|t| {
+            Quantity::new(format!("peak_stress_kpa at {:.2} kPa", t.normal_stress_kpa), Some(t.peak_stress_kpa))
+        });
+        std::iter::once(Quantity::new("phi_deg", self.mohr_coulomb.map(|m| m.phi_deg))).chain(peaks).collect()
+    }
+    fn curves(&self) -> Vec<&Curve> {
+        self.tests.iter().map(|t| &t.curve).collect()
+    }
+    fn report(&self) -> Vec<ReportFile> {
+        files(self)
+    }
 }
