@@ -57,20 +57,44 @@
 //! "not_diagnosed"`).
 //!
 //! [`prove::prove`] checks the whole chain on synthetic recordings with a concealed effect.
+//!
+//! ## Modules, by stage
+//! Lower modules never use higher ones (no module cycles):
+//! * readers: [`recording`], [`wall_recording`]; [`features`] of a curve and their noise;
+//! * [`candidate`]: the candidate physics as data (one row per candidate) and [`Params`];
+//! * [`optimise`]: golden section, Nelder–Mead, the μ parabola, profile and realisation intervals;
+//! * [`accept`]: the result types shared by both diagnoses and the held-out rule (BIC, SE);
+//! * the direct shear stages (private): `config`, `evaluate` (memoised runs, losses),
+//!   `calibrate` (scatter, base μ), `fit` (each candidate), then [`rate`] and [`diagnose()`], which
+//!   runs them in order;
+//! * the wall test: `wall_model` (its settings and runs), [`wall_fit`], [`wall_diagnose`];
+//! * proofs: [`prove`], [`foreign`].
 
+pub mod accept;
+mod calibrate;
+pub mod candidate;
+mod config;
 pub mod diagnose;
+mod error;
+mod evaluate;
 pub mod features;
+mod fit;
 pub mod foreign;
 pub mod model_form;
+pub mod optimise;
 pub mod prove;
 pub mod rate;
 pub mod recording;
 mod report;
 pub mod wall_diagnose;
 pub mod wall_fit;
+mod wall_model;
 pub mod wall_recording;
 
-pub use diagnose::{diagnose, Candidate, CaseInput, DiagnoseConfig, DiagnoseError, Diagnosis, Params};
+pub use candidate::{Candidate, Params};
+pub use config::{CaseInput, DiagnoseConfig};
+pub use diagnose::{diagnose, Diagnosis};
+pub use error::DiagnoseError;
 pub use features::{feature_sd, features, quantum, Features, Instrument, FEATURE_NAMES, FEATURE_UNITS, NF};
 pub use foreign::{lammps_rig, prove_foreign, ForeignConfig, ForeignEffect};
 pub use prove::{prove, Hidden, ProveConfig, ProveReport};

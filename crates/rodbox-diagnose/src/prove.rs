@@ -7,6 +7,7 @@
 //! per column, then quantisation to 0.01 mm and 0.3 kPa. The recordings go through the CSV reader
 //! (as text) and are diagnosed without the answer.
 
+use crate::candidate::Candidate;
 use crate::diagnose::{
     diagnose, perturbed_spec, run_curve, CaseInput, DiagnoseConfig, DiagnoseError, Params, Rig, SimCurve,
 };
@@ -18,7 +19,8 @@ use rodbox_scenarios::Control;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// What a prove case hides.
+/// What a prove case hides: nothing, or one candidate (each candidate with a proof range,
+/// [`crate::candidate::CandidateDef::proof`], has a variant; a test checks it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Hidden {
@@ -39,39 +41,36 @@ pub enum Hidden {
 impl Hidden {
     /// The name `missing_physics` should give.
     pub fn name(self) -> &'static str {
-        match self {
-            Hidden::None => "none",
-            Hidden::Cohesion => "cohesion",
-            Hidden::RollingResistance => "rolling_resistance",
-            Hidden::EndFriction => "end_friction",
-            Hidden::HertzContact => "hertz_contact",
-            Hidden::SizeDispersion => "size_dispersion",
-        }
+        self.candidate().map_or("none", Candidate::name)
     }
 
     /// The candidate that models this hidden effect (None for a null case).
-    pub fn candidate(self) -> Option<crate::Candidate> {
-        use crate::Candidate as C;
+    pub fn candidate(self) -> Option<Candidate> {
         match self {
             Hidden::None => None,
-            Hidden::Cohesion => Some(C::Cohesion),
-            Hidden::RollingResistance => Some(C::RollingResistance),
-            Hidden::EndFriction => Some(C::EndFriction),
-            Hidden::HertzContact => Some(C::HertzContact),
-            Hidden::SizeDispersion => Some(C::SizeDispersion),
+            Hidden::Cohesion => Some(Candidate::Cohesion),
+            Hidden::RollingResistance => Some(Candidate::RollingResistance),
+            Hidden::EndFriction => Some(Candidate::EndFriction),
+            Hidden::HertzContact => Some(Candidate::HertzContact),
+            Hidden::SizeDispersion => Some(Candidate::SizeDispersion),
         }
     }
 
-    /// Draws a magnitude in this effect's proof range (inside its candidate's plausible grid).
+    /// Every kind of case.
+    pub const ALL: [Hidden; 6] = [
+        Hidden::None,
+        Hidden::Cohesion,
+        Hidden::RollingResistance,
+        Hidden::EndFriction,
+        Hidden::HertzContact,
+        Hidden::SizeDispersion,
+    ];
+
+    /// Draws a magnitude in this effect's proof range ([`crate::candidate::CandidateDef::proof`],
+    /// inside its candidate's plausible grid).
     pub fn draw(self, rng: &mut Pcg64) -> Option<f64> {
-        match self {
-            Hidden::None => None,
-            Hidden::Cohesion => Some(rng.gen_range(3.0..10.0)),
-            Hidden::RollingResistance => Some(rng.gen_range(0.05..0.3)),
-            Hidden::EndFriction => Some(rng.gen_range(0.05..0.3)),
-            Hidden::HertzContact => Some(rng.gen_range(10f64.ln()..100f64.ln()).exp()),
-            Hidden::SizeDispersion => Some(rng.gen_range(0.02..0.1)),
-        }
+        let range = self.candidate()?.def().proof.expect("a hidden candidate has a proof range");
+        Some(range.draw(rng))
     }
 }
 
@@ -387,5 +386,22 @@ impl ProveReport {
             ));
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_candidate_with_a_proof_range_can_be_hidden() {
+        for c in crate::candidate::ALL {
+            let hidden = Hidden::ALL.iter().any(|h| h.candidate() == Some(c));
+            assert_eq!(hidden, c.def().proof.is_some(), "{}: a proof range and a Hidden variant go together", c.name());
+        }
+        for h in Hidden::ALL {
+            let mut rng = Pcg64::seed_from_u64(1);
+            assert_eq!(h.draw(&mut rng).is_some(), h != Hidden::None);
+        }
     }
 }

@@ -27,9 +27,22 @@ fn table(out: &mut String, rows: &[RegionResidual]) {
 }
 
 impl Diagnosis {
-    /// A human-readable report.
+    /// A human-readable report: the verdict, the calibration, the final parameters and errors,
+    /// the mismatches, the candidates, the rate check and rig, and the residual tables.
     pub fn to_markdown(&self) -> String {
         let mut s = String::from("# rodbox diagnosis\n\n");
+        self.md_verdict(&mut s);
+        self.md_calibration(&mut s);
+        self.md_final(&mut s);
+        self.md_mismatch(&mut s);
+        self.md_candidates(&mut s);
+        self.md_rate_and_rig(&mut s);
+        self.md_residuals(&mut s);
+        s
+    }
+
+    /// The verdict, the equally consistent candidates and the run.
+    fn md_verdict(&self, s: &mut String) {
         let _ = writeln!(s, "**missing physics: `{}`**\n", self.missing_physics);
         for a in &self.also_consistent_with {
             let _ = writeln!(
@@ -53,6 +66,10 @@ impl Diagnosis {
             self.simulations,
             self.wall_s
         );
+    }
+
+    /// The base calibration and how far it moved the scenario's parameters.
+    fn md_calibration(&self, s: &mut String) {
         if self.base_fitted.len() > 1 {
             let parts: Vec<String> = self
                 .base_fitted
@@ -105,6 +122,10 @@ impl Diagnosis {
             }
             s.push('\n');
         }
+    }
+
+    /// The final parameters and the errors before and after.
+    fn md_final(&self, s: &mut String) {
         s.push_str("## Final parameters\n\n| parameter | value | interval | unit |\n|---|---|---|---|\n");
         for p in &self.fitted {
             let iv = if p.interval.iter().all(|v| v.is_finite()) {
@@ -120,6 +141,10 @@ impl Diagnosis {
             "\n## Errors (sum of squared standardised residuals)\n\n| set | n | before | after |\n|---|---|---|---|\n| fitted | {} | {:.1} | {:.1} |\n| held out | {} | {:.1} | {:.1} |\n",
             e.n_fitted, e.fitted_before, e.fitted_after, e.n_heldout, e.heldout_before, e.heldout_after
         );
+    }
+
+    /// Where the base model misses.
+    fn md_mismatch(&self, s: &mut String) {
         s.push_str("## Where the base model misses (|z| > 2)\n\n");
         if self.mismatch.is_empty() {
             s.push_str("Nowhere.\n\n");
@@ -132,6 +157,10 @@ impl Diagnosis {
                 .collect();
             let _ = writeln!(s, "* **{}**, {}: {}", m.region, m.trend, parts.join("; "));
         }
+    }
+
+    /// The candidates' table and the pairs the data cannot tell apart.
+    fn md_candidates(&self, s: &mut String) {
         s.push_str("\n## Candidates (ranked by fitted-set loss)\n\n| candidate | value | interval | μ | kn/ks scale | fitted loss | held-out loss | held-out gain ± se | BIC base → cand | accepted |\n|---|---|---|---|---|---|---|---|---|---|\n");
         for c in &self.candidates {
             let _ = writeln!(s, "{}", c.markdown_row(true));
@@ -153,6 +182,10 @@ impl Diagnosis {
                 );
             }
         }
+    }
+
+    /// The rate check, the peaks' intercept and the rig notes.
+    fn md_rate_and_rig(&self, s: &mut String) {
         if let Some(r) = &self.rate {
             let _ = writeln!(
                 s,
@@ -185,11 +218,14 @@ impl Diagnosis {
             }
             s.push('\n');
         }
+    }
+
+    /// The residual tables of the base and the final model.
+    fn md_residuals(&self, s: &mut String) {
         s.push_str("## Residuals by region, base model\n\n");
-        table(&mut s, &self.residuals_before);
+        table(s, &self.residuals_before);
         s.push_str("\n## Residuals by region, final model\n\n");
-        table(&mut s, &self.residuals_after);
-        s
+        table(s, &self.residuals_after);
     }
 
     /// Writes `diagnosis.json`, `diagnosis.md` and one SVG overlay per recording into `dir`.

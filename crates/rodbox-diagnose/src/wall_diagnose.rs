@@ -47,14 +47,18 @@
 //! The report is `diagnosis.json`, `diagnosis.md` and one SVG overlay of K against the wall
 //! displacement per recording, with the final model where one was fitted ([`WallDiagnosis::write`]).
 
-use crate::diagnose::{AlsoConsistent, Candidate, CandidateResult, DiagnoseError, Errors, FittedParameter};
+pub use crate::wall_model::{branch_features, WallBranch, WallCurve, WallDiagnoseConfig, WallHoldout};
+
+use crate::accept::{AlsoConsistent, CandidateResult, Errors, FittedParameter};
+use crate::error::DiagnoseError;
 use crate::features::{mean_var, noise_sd, quantum, running_mean, Instrument};
+use crate::wall_model::{height_lower_bound, realisation_spec, recorded_features, simulate, spacing, Target};
 use crate::wall_recording::{
     at_rest_records, k0_records, starts_at_rest, WallNorm, WallRecording, WALL_FEATURE_NAMES, WALL_FEATURE_UNITS,
 };
 use rayon::prelude::*;
 use rodbox_plot::{Chart, Series};
-use rodbox_scenarios::wall::{self, BackfillPacking, WallMode, WallTestSpec};
+use rodbox_scenarios::wall::{self, WallMode, WallTestSpec};
 use rodbox_scenarios::Control;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -62,135 +66,10 @@ use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-/// Jitter (in rod diameters) that makes a realisation of a packing without a seed of its own.
-const JITTER_D: f64 = 1e-4;
 /// |z| beyond which a region is a mismatch.
 pub const MISMATCH_Z: f64 = 2.0;
 /// |z| of the mobilisation displacement beyond which, with K0 matched, the rig is suspected.
 pub const RIG_Z: f64 = 3.0;
-
-/// Settings of a wall diagnosis.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct WallDiagnoseConfig {
-    /// The rig and the base model; `mode`, the branch's `*_max_ratio` and the packing's seed are
-    /// replaced per recording and realisation.
-    pub scenario: WallTestSpec,
-    /// Packing realisations per recording (default 3, at least 2).
-    pub scatter_seeds: usize,
-    /// Relative model-form tolerance added to every region's sd, as a fraction of the recorded
-    /// value's magnitude (default 0.02).
-    pub model_tolerance: f64,
-    /// First packing seed of the realisations (default 1; realisation i uses `seed + i`).
-    pub seed: u64,
-    /// Candidates fitted when there are recordings on both branches (default: wall friction,
-    /// cohesion, rolling resistance, Hertz contact; empty: locate the mismatch only).
-    #[serde(default = "default_wall_candidates")]
-    pub candidates: Vec<Candidate>,
-    /// The branch held out for validation (default passive).
-    #[serde(default)]
-    pub holdout: WallHoldout,
-    /// Fit μ to the fitted branch (default false: the scenario's μ, calibrated on direct shear;
-    /// see [`crate::wall_fit`]).
-    #[serde(default)]
-    pub calibrate_mu: bool,
-    /// μ search range of `calibrate_mu` (default [0.05, 1.5]).
-    #[serde(default = "default_mu_range")]
-    pub mu_range: [f64; 2],
-    /// Golden-section iterations of `calibrate_mu` (default 5).
-    #[serde(default = "default_golden_iters")]
-    pub golden_iters: usize,
-    /// μ factors around the calibrated μ at which candidates are fitted (`calibrate_mu` only;
-    /// default {0.85, 1, 1.15}).
-    #[serde(default = "default_mu_factors")]
-    pub mu_factors: Vec<f64>,
-    /// Evaluations of the golden-section refinement of a candidate's magnitude (default 4).
-    #[serde(default = "default_refine_iters")]
-    pub refine_iters: usize,
-    /// Δχ² of the magnitude interval before the reduced-chi-square scaling (default 4: 2 sd).
-    #[serde(default = "default_delta_chi2")]
-    pub interval_delta_chi2: f64,
-    /// The branch of each recording, in order, as declared by the user (`--branch`); empty: each
-    /// is inferred ([`infer_branch`]).
-    #[serde(default)]
-    pub branches: Vec<WallBranch>,
-    /// Averaging window of every record (mm of wall displacement; `--window-mm`); None: each
-    /// record's spacing ([`Instrument::of`]).
-    #[serde(default)]
-    pub window_mm: Option<f64>,
-}
-
-/// The branch of a wall recording.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-#[non_exhaustive]
-pub enum WallBranch {
-    /// The wall moves away from the backfill.
-    Active,
-    /// The wall moves into the backfill.
-    Passive,
-}
-
-impl std::str::FromStr for WallBranch {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.trim().to_lowercase().as_str() {
-            "active" => Ok(Self::Active),
-            "passive" => Ok(Self::Passive),
-            o => Err(format!("branch `{o}`: expected active or passive")),
-        }
-    }
-}
-
-/// The branch of the wall test held out for validation.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum WallHoldout {
-    /// Fit the active branch, validate on the passive one.
-    #[default]
-    Passive,
-    /// Fit the passive branch, validate on the active one.
-    Active,
-}
-
-fn default_wall_candidates() -> Vec<Candidate> {
-    vec![Candidate::WallFriction, Candidate::Cohesion, Candidate::RollingResistance, Candidate::HertzContact]
-}
-fn default_mu_range() -> [f64; 2] {
-    [0.05, 1.5]
-}
-fn default_golden_iters() -> usize {
-    5
-}
-fn default_mu_factors() -> Vec<f64> {
-    vec![0.85, 1.0, 1.15]
-}
-fn default_refine_iters() -> usize {
-    4
-}
-fn default_delta_chi2() -> f64 {
-    4.0
-}
-
-impl Default for WallDiagnoseConfig {
-    fn default() -> Self {
-        Self {
-            scenario: WallTestSpec::default(),
-            scatter_seeds: 3,
-            model_tolerance: 0.02,
-            seed: 1,
-            candidates: default_wall_candidates(),
-            holdout: WallHoldout::default(),
-            calibrate_mu: false,
-            mu_range: default_mu_range(),
-            golden_iters: default_golden_iters(),
-            mu_factors: default_mu_factors(),
-            refine_iters: default_refine_iters(),
-            interval_delta_chi2: default_delta_chi2(),
-            branches: Vec::new(),
-            window_mm: None,
-        }
-    }
-}
 
 /// One region of one recording against the base model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -234,15 +113,6 @@ pub struct WallMismatch {
     pub relative: f64,
     /// Standardised residual.
     pub z: f64,
-}
-
-/// A curve (wall displacement in mm, + away from the backfill, and K).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct WallCurve {
-    /// Wall displacement (mm).
-    pub u_mm: Vec<f64>,
-    /// Earth-pressure coefficient K (-).
-    pub k: Vec<f64>,
 }
 
 /// A recording and the base model's realisations of it, for the overlays.
@@ -315,15 +185,6 @@ pub struct WallDiagnosis {
     pub curves: Vec<WallCurveSet>,
 }
 
-/// Region values of a wall curve on a given branch: [`crate::wall_recording::wall_features`], with the branch-dependent
-/// regions (plateau or peak, mobilisation) recomputed by the same rules when the K-based reading
-/// of the branch differs from `active`. Where the running mean of K never covers 90 % of the way
-/// from K0 to the branch's extreme (the extreme lies on K0's other side), the mobilisation
-/// displacement is the |u| of the extreme.
-pub fn branch_features(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
-    crate::wall_recording::wall_features_on(u_mm, k, Some(active)).values
-}
-
 /// Noise sd of each region of a recording (order of [`WALL_FEATURE_NAMES`]): the robust scatter
 /// of K about its running mean ([`noise_sd`]) divided by √(records averaged) — K0's over its
 /// records ([`k0_records`]), the residual's over the last third, √5 for the plateau
@@ -353,33 +214,6 @@ pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
     let (plateau_sd, peak_sd) = if active { (ext_sd, f64::NAN) } else { (f64::NAN, ext_sd) };
     let k0_sd = s / n0.sqrt();
     [k0_sd, mob_sd, plateau_sd, peak_sd, s / nres.sqrt()]
-}
-
-/// Median |Δu| between samples (mm), 0 for fewer than 2 samples.
-fn spacing(u: &[f64]) -> f64 {
-    let mut d: Vec<f64> = u.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
-    if d.is_empty() {
-        return 0.0;
-    }
-    d.sort_by(|a, b| a.total_cmp(b));
-    d[d.len() / 2]
-}
-
-/// A lower bound of the settled backfill height (m): the rods' area over the box width (a
-/// porosity of 0), so that a wall travel sized on it reaches any recorded displacement.
-fn height_lower_bound(spec: &WallTestSpec) -> f64 {
-    let d = spec.diameter;
-    let w = spec.columns as f64 * d;
-    let area = |n: usize, dmin: f64| n as f64 * std::f64::consts::PI * 0.25 * dmin * dmin;
-    let a = match &spec.packing {
-        BackfillPacking::Square { diameter_spread_m, .. } => area(spec.columns * spec.layers, d - diameter_spread_m),
-        BackfillPacking::Hexagonal => area(spec.layers * (spec.columns - 1), d),
-        BackfillPacking::Random { dispersion, .. } | BackfillPacking::Deposited { dispersion, .. } => {
-            area(spec.columns * spec.layers, d * (1.0 - dispersion))
-        }
-        BackfillPacking::Disks { disks } => disks.iter().map(|k| std::f64::consts::PI * k.radius * k.radius).sum(),
-    };
-    a / w
 }
 
 /// The branch of a wall recording whose branch was not declared (`true`: active), and how it was
@@ -430,96 +264,6 @@ pub fn infer_branch(u_mm: &[f64], k: &[f64]) -> Result<(bool, String), String> {
     }
 }
 
-/// The scenario of realisation `seed` in the given branch, to a displacement of `umax_mm`.
-pub(crate) fn realisation_spec(
-    base: &WallTestSpec,
-    active: bool,
-    umax_mm: f64,
-    seed: u64,
-) -> Result<WallTestSpec, DiagnoseError> {
-    let mut s = base.clone();
-    s.mode = if active { WallMode::Active } else { WallMode::Passive };
-    let ratio = 1e-3 * umax_mm / height_lower_bound(base);
-    if !(1e-5..=0.5).contains(&ratio) {
-        return Err(DiagnoseError::Input(format!(
-            "a wall displacement of {umax_mm:.4} mm is {ratio:.2e} of the backfill height; the wall test runs 1e-5 to 0.5"
-        )));
-    }
-    if active {
-        s.active_max_ratio = ratio;
-    } else {
-        s.passive_max_ratio = ratio;
-    }
-    match &mut s.packing {
-        BackfillPacking::Random { seed: ps, .. }
-        | BackfillPacking::Deposited { seed: ps, .. }
-        | BackfillPacking::Square { seed: ps, .. } => *ps = seed,
-        BackfillPacking::Hexagonal | BackfillPacking::Disks { .. } => {
-            s.initial_jitter_m = s.initial_jitter_m.max(JITTER_D * s.diameter);
-            s.jitter_seed = seed;
-        }
-    }
-    // a square lattice without a diameter spread has a seed that changes nothing: jitter it too
-    if matches!(s.packing, BackfillPacking::Square { diameter_spread_m, .. } if diameter_spread_m == 0.0) {
-        s.initial_jitter_m = s.initial_jitter_m.max(JITTER_D * s.diameter);
-        s.jitter_seed = seed;
-    }
-    Ok(s)
-}
-
-/// One simulated branch: the curve (mm, K) cut at `umax_mm`, and the run's notes.
-pub(crate) fn simulate(
-    spec: &WallTestSpec,
-    umax_mm: f64,
-    ctl: &Control,
-) -> Result<(WallCurve, Vec<String>), DiagnoseError> {
-    if ctl.cancelled() {
-        return Err(DiagnoseError::Cancelled);
-    }
-    let own = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
-    let r = wall::run(spec, &own)?;
-    if r.partial && ctl.cancelled() {
-        return Err(DiagnoseError::Cancelled);
-    }
-    let b = r.branches.first().ok_or_else(|| DiagnoseError::Input("the wall test ran no branch".into()))?;
-    let ratio = b.curve.column("displacement_ratio").unwrap_or_default();
-    let k = b.curve.column("k_h").unwrap_or_default();
-    let u: Vec<f64> = ratio.iter().map(|x| x * r.height_m * 1e3).collect();
-    let tol = 0.5 * spacing(&u);
-    let keep = u.iter().take_while(|x| x.abs() <= umax_mm + tol).count();
-    let mut notes = r.notes.clone();
-    let reached = u.get(keep.saturating_sub(1)).map(|x| x.abs()).unwrap_or(0.0);
-    if reached + tol < umax_mm {
-        notes.push(format!("the simulation reached {reached:.4} mm of the recording's {umax_mm:.4} mm"));
-    }
-    // the settled state before the wall moves (K0 of the at-rest window), as a recording's first record
-    let mut cu = vec![0.0];
-    cu.extend_from_slice(&u[..keep]);
-    let mut ck = vec![r.k0];
-    ck.extend_from_slice(&k[..keep]);
-    Ok((WallCurve { u_mm: cu, k: ck }, notes))
-}
-
-/// A simulated curve as the recording's instrument would have recorded it: K sampled at the
-/// recording's |u| (`inst`, abscissae as magnitudes along the wall's path), each record the mean
-/// over its window, quantised at `qk` ([`Instrument::record`]). Empty where the run failed.
-pub(crate) fn as_recorded(c: &WallCurve, inst: &Instrument, qk: f64) -> WallCurve {
-    if c.u_mm.is_empty() {
-        return WallCurve::default();
-    }
-    let ua: Vec<f64> = c.u_mm.iter().map(|x| x.abs()).collect();
-    WallCurve { u_mm: inst.at_mm.clone(), k: inst.record(&ua, &c.k, qk) }
-}
-
-/// The region values of a simulated curve on the recording's instrument (+∞ where the run failed).
-pub(crate) fn recorded_features(c: &WallCurve, inst: &Instrument, qk: f64, active: bool) -> [f64; 5] {
-    if c.u_mm.is_empty() {
-        return [f64::INFINITY; 5];
-    }
-    let r = as_recorded(c, inst, qk);
-    branch_features(&r.u_mm, &r.k, active)
-}
-
 /// The normalisation `K = 2F/(γ·H²·t)` of the scenario's own settled backfill (realisation
 /// `seed`): the wall test run at rest, γ its bulk unit weight, H its height, t the rod length.
 /// What the CLI uses to turn a recorded wall force into K.
@@ -555,7 +299,65 @@ pub fn diagnose_wall(
     if cfg.scatter_seeds < 2 {
         notes.push(format!("scatter_seeds = {} raised to 2 (a sd needs two realisations)", cfg.scatter_seeds));
     }
-    // branch and travel of each recording; recordings with the same pair share their simulations
+    let (keys, rec_key) = branch_keys(cfg, recordings, &mut notes)?;
+    let seeds: Vec<u64> = (0..ns as u64).map(|s| cfg.seed + s).collect();
+    let sims = realisations(cfg, &keys, &seeds, ctl, &mut notes)?;
+    let mut loc = Located::default();
+    for (r, &key) in recordings.iter().zip(&rec_key) {
+        let real: Vec<&WallCurve> = sims[key * ns..(key + 1) * ns].iter().collect();
+        loc.add(cfg, r, key, keys[key].0, &real, &seeds, &mut notes);
+    }
+    let mut not_modelled = Vec::new();
+    let fit = fit_if_validatable(cfg, &keys, &loc.targets, ctl, &mut not_modelled)?;
+    not_modelled.push(
+        "not tested on the wall: end friction (the wall rig has no side-plate model) and the loading rate (no slower \
+         rerun yet)"
+            .to_string(),
+    );
+    let residuals_after = match &fit {
+        Some(f) => {
+            notes.extend(f.notes.iter().cloned());
+            final_residuals(recordings, &loc, f)
+        }
+        None => Vec::new(),
+    };
+    if let Some(f) = &fit {
+        for (t, cs) in loc.targets.iter().zip(loc.curves.iter_mut()) {
+            cs.final_model = Some(f.final_curves[t.key].clone());
+        }
+    }
+    ctl.report(1.0, "done");
+    Ok(WallDiagnosis {
+        recordings: recordings.iter().map(|r| r.name.clone()).collect(),
+        residuals: loc.residuals,
+        mismatch: loc.mismatch,
+        rig_notes: loc.rig_notes,
+        missing_physics: fit.as_ref().map_or("not_diagnosed".to_string(), |f| f.missing_physics.clone()),
+        heldout: fit.as_ref().map_or(Vec::new(), |f| f.heldout.iter().map(|&i| recordings[i].name.clone()).collect()),
+        base_mu: fit.as_ref().map(|f| f.base_mu.clone()),
+        candidates: fit.as_ref().map_or(Vec::new(), |f| f.candidates.clone()),
+        also_consistent_with: fit.as_ref().map_or(Vec::new(), |f| f.also_consistent_with.clone()),
+        fitted: fit.as_ref().map_or(Vec::new(), |f| f.fitted.clone()),
+        errors: fit.as_ref().map(|f| f.errors),
+        residuals_after,
+        not_modelled,
+        notes,
+        scatter_seeds: ns,
+        model_tolerance: cfg.model_tolerance,
+        simulations: keys.len() * ns + fit.as_ref().map_or(0, |f| f.simulations),
+        wall_s: t0.elapsed().as_secs_f64(),
+        curves: loc.curves,
+    })
+}
+
+/// The branch and travel of each recording: the distinct (active, largest |u|) pairs, and each
+/// recording's index into them (recordings with the same pair share their simulations). A branch
+/// not declared is inferred ([`infer_branch`]) and the reading noted.
+fn branch_keys(
+    cfg: &WallDiagnoseConfig,
+    recordings: &[WallRecording],
+    notes: &mut Vec<String>,
+) -> Result<(Vec<(bool, f64)>, Vec<usize>), DiagnoseError> {
     let mut keys: Vec<(bool, f64)> = Vec::new();
     let mut rec_key = Vec::new();
     if !cfg.branches.is_empty() && cfg.branches.len() != recordings.len() {
@@ -589,10 +391,22 @@ pub fn diagnose_wall(
         });
         rec_key.push(k);
     }
-    let seeds: Vec<u64> = (0..ns as u64).map(|s| cfg.seed + s).collect();
+    Ok((keys, rec_key))
+}
+
+/// The base model's realisations of every key on every seed (in parallel, collected in order),
+/// key-major; the runs' notes are added to `notes`.
+fn realisations(
+    cfg: &WallDiagnoseConfig,
+    keys: &[(bool, f64)],
+    seeds: &[u64],
+    ctl: &Control,
+    notes: &mut Vec<String>,
+) -> Result<Vec<WallCurve>, DiagnoseError> {
+    let ns = seeds.len();
     let mut jobs = Vec::new();
-    for &(active, umax) in &keys {
-        for &s in &seeds {
+    for &(active, umax) in keys {
+        for &s in seeds {
             jobs.push((realisation_spec(&cfg.scenario, active, umax, s)?, umax));
         }
     }
@@ -621,15 +435,34 @@ pub fn diagnose_wall(
             }
         }
     }
-    let mut residuals = Vec::new();
-    let mut mismatch = Vec::new();
-    let mut rig_notes = Vec::new();
-    let mut curves = Vec::new();
-    let mut targets = Vec::new();
-    for (r, &key) in recordings.iter().zip(&rec_key) {
-        let (active, _) = keys[key];
+    Ok(sims.into_iter().map(|s| s.0).collect())
+}
+
+/// What locating the mismatch found, recording by recording.
+#[derive(Default)]
+struct Located {
+    residuals: Vec<WallRegionRow>,
+    mismatch: Vec<WallMismatch>,
+    rig_notes: Vec<String>,
+    curves: Vec<WallCurveSet>,
+    targets: Vec<Target>,
+}
+
+impl Located {
+    /// One recording `r` (branch `active`, key `key`) against the base model's realisations
+    /// `real` (packing seeds `seeds`): its residual rows, mismatches, rig notes, overlay and fit
+    /// target.
+    fn add(
+        &mut self,
+        cfg: &WallDiagnoseConfig,
+        r: &WallRecording,
+        key: usize,
+        active: bool,
+        real: &[&WallCurve],
+        seeds: &[u64],
+        notes: &mut Vec<String>,
+    ) {
         let mode = if active { "active" } else { "passive" };
-        let real: Vec<&WallCurve> = sims[key * ns..(key + 1) * ns].iter().map(|s| &s.0).collect();
         let fr = branch_features(&r.u_mm, &r.k, active);
         let sdr = wall_feature_sd(&r.u_mm, &r.k, active);
         let qk = quantum(&r.k);
@@ -667,7 +500,7 @@ pub fn diagnose_wall(
                     if fr[j].is_finite() { "defined on" } else { "undefined on" }
                 ));
             }
-            residuals.push(WallRegionRow {
+            self.residuals.push(WallRegionRow {
                 curve: r.name.clone(),
                 mode: mode.into(),
                 region: WALL_FEATURE_NAMES[j].into(),
@@ -681,7 +514,7 @@ pub fn diagnose_wall(
                 z,
             });
             if z.abs() > MISMATCH_Z {
-                mismatch.push(WallMismatch {
+                self.mismatch.push(WallMismatch {
                     curve: r.name.clone(),
                     region: WALL_FEATURE_NAMES[j].into(),
                     unit: WALL_FEATURE_UNITS[j].into(),
@@ -691,50 +524,17 @@ pub fn diagnose_wall(
                 });
             }
         }
-        // rig: K0 right, mobilisation wrong
-        if zs[0].abs() <= MISMATCH_Z && zs[1].abs() > RIG_Z {
-            let row = residuals.iter().rev().find(|w| w.curve == r.name && w.region == WALL_FEATURE_NAMES[1]);
-            if let Some(w) = row {
-                rig_notes.push(format!(
-                    "{}: K0 matches (z {:+.1}) but the mobilisation displacement misses by {:+.3} mm (z {:+.1}; \
-                     recording {:.3} mm, simulation {:.3} mm): the likelier cause is the rig — the wall's compliance \
-                     or how it is driven (speed, rotation, seating) — not the particles",
-                    r.name, zs[0], w.difference, w.z, w.recording, w.simulation
-                ));
-            }
-        }
-        // rig: every K region off by a common factor
-        let kidx: Vec<usize> = [0, 2, 3, 4].into_iter().filter(|&j| zs[j].is_finite()).collect();
-        let ratios: Vec<f64> = residuals
-            .iter()
-            .filter(|w| w.curve == r.name && w.unit == "-" && w.z.is_finite())
-            .map(|w| w.simulation / w.recording)
-            .collect();
-        let flagged = kidx.iter().filter(|&&j| zs[j].abs() > MISMATCH_Z).count();
-        let all_off_same_sign =
-            flagged >= 2 && (kidx.iter().all(|&j| zs[j] > 0.0) || kidx.iter().all(|&j| zs[j] < 0.0));
-        if all_off_same_sign && ratios.len() >= 2 {
-            let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
-            let (lo, hi) = ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-            if (hi - lo) / mean.abs() < 0.15 {
-                rig_notes.push(format!(
-                    "{}: every K region is off by a common factor (simulation / recording {:.3}, range {:.3}–{:.3}): \
-                     a scale on K points at the force-to-K normalisation (γ, H, t) or the load cell's calibration as \
-                     much as at the particles",
-                    r.name, mean, lo, hi
-                ));
-            }
-        }
-        curves.push(WallCurveSet {
+        self.rig_notes.extend(rig_notes(&r.name, &zs, &self.residuals));
+        self.curves.push(WallCurveSet {
             name: r.name.clone(),
             mode: mode.into(),
             recording: WallCurve { u_mm: r.u_mm.clone(), k: r.k.clone() },
-            realisations: real.into_iter().cloned().collect(),
-            seeds: seeds.clone(),
+            realisations: real.iter().map(|c| (*c).clone()).collect(),
+            seeds: seeds.to_vec(),
             final_model: None,
         });
         let ok = |x: f64| x.is_finite() && x > 0.0;
-        targets.push(crate::wall_fit::Target {
+        self.targets.push(Target {
             key,
             active,
             inst,
@@ -744,16 +544,63 @@ pub fn diagnose_wall(
             var_sim,
         });
     }
-    // 5. candidates, where both branches were recorded
+}
+
+/// Rig notes of one recording `name` with base-model z `zs` (its rows are the last of
+/// `residuals`): K0 right but the mobilisation wrong; every K region off by a common factor.
+fn rig_notes(name: &str, zs: &[f64; 5], residuals: &[WallRegionRow]) -> Vec<String> {
+    let mut out = Vec::new();
+    if zs[0].abs() <= MISMATCH_Z && zs[1].abs() > RIG_Z {
+        let row = residuals.iter().rev().find(|w| w.curve == name && w.region == WALL_FEATURE_NAMES[1]);
+        if let Some(w) = row {
+            out.push(format!(
+                "{}: K0 matches (z {:+.1}) but the mobilisation displacement misses by {:+.3} mm (z {:+.1}; \
+                 recording {:.3} mm, simulation {:.3} mm): the likelier cause is the rig — the wall's compliance \
+                 or how it is driven (speed, rotation, seating) — not the particles",
+                name, zs[0], w.difference, w.z, w.recording, w.simulation
+            ));
+        }
+    }
+    let kidx: Vec<usize> = [0, 2, 3, 4].into_iter().filter(|&j| zs[j].is_finite()).collect();
+    let ratios: Vec<f64> = residuals
+        .iter()
+        .filter(|w| w.curve == name && w.unit == "-" && w.z.is_finite())
+        .map(|w| w.simulation / w.recording)
+        .collect();
+    let flagged = kidx.iter().filter(|&&j| zs[j].abs() > MISMATCH_Z).count();
+    let all_off_same_sign = flagged >= 2 && (kidx.iter().all(|&j| zs[j] > 0.0) || kidx.iter().all(|&j| zs[j] < 0.0));
+    if all_off_same_sign && ratios.len() >= 2 {
+        let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        let (lo, hi) = ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        if (hi - lo) / mean.abs() < 0.15 {
+            out.push(format!(
+                "{}: every K region is off by a common factor (simulation / recording {:.3}, range {:.3}–{:.3}): \
+                 a scale on K points at the force-to-K normalisation (γ, H, t) or the load cell's calibration as \
+                 much as at the particles",
+                name, mean, lo, hi
+            ));
+        }
+    }
+    out
+}
+
+/// The candidates' fit ([`crate::wall_fit`]) where recordings on both branches can validate it;
+/// otherwise None, with the reason in `not_modelled`.
+fn fit_if_validatable(
+    cfg: &WallDiagnoseConfig,
+    keys: &[(bool, f64)],
+    targets: &[Target],
+    ctl: &Control,
+    not_modelled: &mut Vec<String>,
+) -> Result<Option<crate::wall_fit::WallFit>, DiagnoseError> {
     let branches = (targets.iter().any(|t| t.active), targets.iter().any(|t| !t.active));
-    let mut not_modelled = Vec::new();
-    let fit = if cfg.candidates.is_empty() {
+    if cfg.candidates.is_empty() {
         not_modelled.push(
             "no candidates were asked for (candidates = []): the mismatch is located, nothing is named missing — \
              this is not a verdict of \"none\""
                 .to_string(),
         );
-        None
+        Ok(None)
     } else if !(branches.0 && branches.1) {
         not_modelled.push(format!(
             "candidate physics ({}) was not fitted: every recording is on the {} branch, so a fit would have nothing \
@@ -763,63 +610,37 @@ pub fn diagnose_wall(
             if branches.0 { "active" } else { "passive" },
             if branches.0 { "passive" } else { "active" },
         ));
-        None
+        Ok(None)
     } else {
-        Some(crate::wall_fit::fit_wall(cfg, &keys, &targets, ctl)?)
-    };
-    not_modelled.push(
-        "not tested on the wall: end friction (the wall rig has no side-plate model) and the loading rate (no slower \
-         rerun yet)"
-            .to_string(),
-    );
-    let mut residuals_after = Vec::new();
-    if let Some(f) = &fit {
-        notes.extend(f.notes.iter().cloned());
-        for (ti, ((r, t), cs)) in recordings.iter().zip(&targets).zip(curves.iter_mut()).enumerate() {
-            let c = &f.final_curves[t.key];
-            cs.final_model = Some(c.clone());
-            let ff = if c.u_mm.is_empty() { [f64::NAN; 5] } else { recorded_features(c, &t.inst, t.qk, t.active) };
-            let sd = f.sd[ti];
-            for j in (0..5).filter(|&j| sd[j].is_finite()) {
-                let base = residuals.iter().find(|w| w.curve == r.name && w.region == WALL_FEATURE_NAMES[j]);
-                residuals_after.push(WallRegionRow {
-                    curve: r.name.clone(),
-                    mode: cs.mode.clone(),
-                    region: WALL_FEATURE_NAMES[j].into(),
-                    unit: WALL_FEATURE_UNITS[j].into(),
-                    recording: t.features[j],
-                    recording_sd: base.map_or(f64::NAN, |w| w.recording_sd),
-                    simulation: ff[j],
-                    simulation_sd: base.map_or(f64::NAN, |w| w.simulation_sd),
-                    difference: ff[j] - t.features[j],
-                    sd: sd[j],
-                    z: (ff[j] - t.features[j]) / sd[j],
-                });
-            }
+        Ok(Some(crate::wall_fit::fit_wall(cfg, keys, targets, ctl)?))
+    }
+}
+
+/// The final model's residual rows (one realisation, the verdict's sd) beside the base model's.
+fn final_residuals(recordings: &[WallRecording], loc: &Located, f: &crate::wall_fit::WallFit) -> Vec<WallRegionRow> {
+    let mut out = Vec::new();
+    for (ti, ((r, t), cs)) in recordings.iter().zip(&loc.targets).zip(&loc.curves).enumerate() {
+        let c = &f.final_curves[t.key];
+        let ff = if c.u_mm.is_empty() { [f64::NAN; 5] } else { recorded_features(c, &t.inst, t.qk, t.active) };
+        let sd = f.sd[ti];
+        for j in (0..5).filter(|&j| sd[j].is_finite()) {
+            let base = loc.residuals.iter().find(|w| w.curve == r.name && w.region == WALL_FEATURE_NAMES[j]);
+            out.push(WallRegionRow {
+                curve: r.name.clone(),
+                mode: cs.mode.clone(),
+                region: WALL_FEATURE_NAMES[j].into(),
+                unit: WALL_FEATURE_UNITS[j].into(),
+                recording: t.features[j],
+                recording_sd: base.map_or(f64::NAN, |w| w.recording_sd),
+                simulation: ff[j],
+                simulation_sd: base.map_or(f64::NAN, |w| w.simulation_sd),
+                difference: ff[j] - t.features[j],
+                sd: sd[j],
+                z: (ff[j] - t.features[j]) / sd[j],
+            });
         }
     }
-    ctl.report(1.0, "done");
-    Ok(WallDiagnosis {
-        recordings: recordings.iter().map(|r| r.name.clone()).collect(),
-        residuals,
-        mismatch,
-        rig_notes,
-        missing_physics: fit.as_ref().map_or("not_diagnosed".to_string(), |f| f.missing_physics.clone()),
-        heldout: fit.as_ref().map_or(Vec::new(), |f| f.heldout.iter().map(|&i| recordings[i].name.clone()).collect()),
-        base_mu: fit.as_ref().map(|f| f.base_mu.clone()),
-        candidates: fit.as_ref().map_or(Vec::new(), |f| f.candidates.clone()),
-        also_consistent_with: fit.as_ref().map_or(Vec::new(), |f| f.also_consistent_with.clone()),
-        fitted: fit.as_ref().map_or(Vec::new(), |f| f.fitted.clone()),
-        errors: fit.as_ref().map(|f| f.errors),
-        residuals_after,
-        not_modelled,
-        notes,
-        scatter_seeds: ns,
-        model_tolerance: cfg.model_tolerance,
-        simulations: total + fit.as_ref().map_or(0, |f| f.simulations),
-        wall_s: t0.elapsed().as_secs_f64(),
-        curves,
-    })
+    out
 }
 
 fn fmt_value(v: f64, unit: &str) -> String {

@@ -33,38 +33,23 @@
 //! * **Acceptance**: [`CandidateResult::passes_acceptance`], the direct shear rule: the held-out
 //!   loss improves by more than 2 SE and the BIC agrees; otherwise `none`.
 
-use crate::diagnose::{
-    also_consistent, apply_contact, golden, paired_gain, profile_interval, AlsoConsistent, Candidate, CandidateResult,
-    DiagnoseError, Errors, FittedParameter, Indistinguishable, Params,
+pub use crate::wall_model::{wall_spec_with, wall_supports};
+
+use crate::accept::{
+    also_consistent, bic, paired_gain, AlsoConsistent, CandidateResult, Errors, FittedParameter, Indistinguishable,
 };
+use crate::candidate::{Candidate, Params};
+use crate::error::DiagnoseError;
 use crate::features::mean_var;
-use crate::features::Instrument;
-use crate::wall_diagnose::{realisation_spec, recorded_features, simulate, WallCurve, WallDiagnoseConfig, WallHoldout};
+use crate::optimise::{golden, profile_interval};
+use crate::wall_model::{
+    realisation_spec, recorded_features, simulate, Target, WallCurve, WallDiagnoseConfig, WallHoldout,
+};
 use rayon::prelude::*;
-use rodbox_scenarios::wall::{BackfillPacking, WallTestSpec};
 use rodbox_scenarios::{Control, ScenarioError};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
-
-/// One recording as the fit sees it.
-#[derive(Debug, Clone)]
-pub(crate) struct Target {
-    /// Index of its (branch, travel) key.
-    pub key: usize,
-    /// Active branch.
-    pub active: bool,
-    /// The recording's instrument: a simulated curve is compared as it would have recorded it.
-    pub inst: Instrument,
-    /// The recording's K quantum (0: not quantised).
-    pub qk: f64,
-    /// Recorded region values.
-    pub features: [f64; 5],
-    /// sd of one evaluation's residual per region (NaN: the region is not compared).
-    pub sd: [f64; 5],
-    /// The base model's realisation variance per region (its part `2·var` of `sd²`).
-    pub var_sim: [f64; 5],
-}
 
 /// What the fit adds to a wall diagnosis.
 #[derive(Debug, Clone)]
@@ -84,47 +69,8 @@ pub(crate) struct WallFit {
     pub notes: Vec<String>,
 }
 
-/// The scenario with the parameters `p` (contact law, wall friction, speeds, dispersion).
-pub fn wall_spec_with(base: &WallTestSpec, p: &Params) -> Result<WallTestSpec, DiagnoseError> {
-    let mut s = base.clone();
-    if p.end_friction > 0.0 {
-        return Err(DiagnoseError::Input(
-            "end_friction: the wall rig has no model of the rods' ends on its side plates".into(),
-        ));
-    }
-    apply_contact(&mut s.model.material.contact, p);
-    s.wall_friction = p.wall_friction;
-    s.active_speed_m_per_s *= p.speed_factor;
-    s.passive_speed_m_per_s *= p.speed_factor;
-    if p.dispersion > 0.0 {
-        match &mut s.packing {
-            BackfillPacking::Random { dispersion, .. } | BackfillPacking::Deposited { dispersion, .. } => {
-                *dispersion = p.dispersion
-            }
-            _ => {
-                return Err(DiagnoseError::Input(
-                    "size_dispersion: only a random or deposited backfill has a dispersion parameter".into(),
-                ))
-            }
-        }
-    }
-    Ok(s)
-}
-
-/// Whether the wall rig models candidate `c` on this scenario.
-pub fn wall_supports(spec: &WallTestSpec, c: Candidate) -> Result<(), &'static str> {
-    match c {
-        Candidate::EndFriction => Err("the wall rig has no model of the rods' ends on its side plates"),
-        Candidate::SizeDispersion
-            if !matches!(spec.packing, BackfillPacking::Random { .. } | BackfillPacking::Deposited { .. }) =>
-        {
-            Err("only a random or deposited backfill has a dispersion parameter")
-        }
-        _ => Ok(()),
-    }
-}
-
-type Key = (usize, u64, [u64; 9]);
+/// (key, packing seed, [`Params::bits`]).
+type Key = (usize, u64, Vec<u64>);
 
 struct Evaluator<'a> {
     cfg: &'a WallDiagnoseConfig,
@@ -203,6 +149,18 @@ fn loss(z: &[f64]) -> f64 {
 /// One candidate's fit.
 type Scored = (CandidateResult, Params, Candidate, Vec<f64>);
 
+/// The fit's shared state: the evaluator, the fitted and held-out recordings, the base model.
+struct WallFitter<'a> {
+    cfg: &'a WallDiagnoseConfig,
+    ev: Evaluator<'a>,
+    fitted: Vec<usize>,
+    heldout: Vec<usize>,
+    /// The base model.
+    pb: Params,
+    /// Parameters of the base model fitted to the data (1 with `calibrate_mu`, else 0).
+    k_base: f64,
+}
+
 /// Fits the candidates of `cfg` to the recordings `targets` (see the module docs).
 pub(crate) fn fit_wall(
     cfg: &WallDiagnoseConfig,
@@ -216,72 +174,163 @@ pub(crate) fn fit_wall(
     let ev = Evaluator { cfg, keys, targets, ctl, memo: Mutex::new(HashMap::new()), count: AtomicUsize::new(0) };
     let sd0: Vec<[f64; 5]> = targets.iter().map(|t| t.sd).collect();
     let mut notes = Vec::new();
-    let mu0 = cfg.scenario.model.material.contact.mu();
-    let p0 = Params::base(mu0, cfg.scenario.wall_friction);
-    let lf = |p: Params| -> Result<f64, DiagnoseError> { Ok(loss(&ev.z(&fitted, &[p], &sd0)?[0])) };
-    // 1. base model
     ctl.report(0.3, "wall fit: base model");
-    let (pb, base_mu) = if cfg.calibrate_mu {
-        let evals = golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| lf(Params { mu, ..p0 }))?;
-        let (mu, _) = evals.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).expect("evaluations");
-        let (_, _, iv) = profile_interval(evals.clone(), &[], 1.0, 1.0);
-        (Params { mu, ..p0 }, FittedParameter { name: "mu".into(), value: mu, interval: iv, unit: "-".into() })
-    } else {
-        notes.push(format!(
-            "μ = {mu0:.4} is the scenario's (calibrate it on direct shear first; calibrate_mu fits it to the fitted \
-             branch, where it can absorb a missing wall friction)"
-        ));
-        (p0, FittedParameter { name: "mu".into(), value: mu0, interval: [f64::NAN, f64::NAN], unit: "-".into() })
-    };
-    let k_base = if cfg.calibrate_mu { 1.0 } else { 0.0 };
-    let factors: Vec<f64> = if cfg.calibrate_mu { cfg.mu_factors.clone() } else { vec![1.0] };
-    // 2. candidates: the grid × μ factors, then golden section on the magnitude (with the base's sd)
-    let cands: Vec<Candidate> = cfg
-        .candidates
-        .iter()
-        .copied()
-        .filter(|&c| match wall_supports(&cfg.scenario, c) {
-            Ok(()) => true,
-            Err(why) => {
-                notes.push(format!("{}: not fitted ({why})", c.name()));
-                false
+    let mut f = WallFitter { cfg, ev, fitted, heldout, pb: Params::base(0.0, 0.0), k_base: 0.0 };
+    let base_mu = f.base_model(&sd0, &mut notes)?;
+    let evaluated = f.candidates(&sd0, &mut notes)?;
+    let (mut results, mut zb) = f.score(&evaluated, &sd0)?;
+    let mut sd = sd0.clone();
+    if let Some((best, pc, _, _)) = results.first() {
+        ctl.report(0.9, "wall fit: scatter at the fit");
+        if let Some(note) = f.scatter_at_fit(best, pc, &mut sd)? {
+            notes.push(note);
+            (results, zb) = f.score(&evaluated, &sd)?;
+        }
+    }
+    let [zb_fit, zb_ho] = zb;
+    mark_indistinguishable(&mut results);
+    let (missing, pfinal, fitted_params) = f.verdict(&mut results, &base_mu);
+    let candidates: Vec<CandidateResult> = results.iter().map(|r| r.0.clone()).collect();
+    let also = also_consistent(&candidates);
+    let zf_fit = f.ev.z(&f.fitted, &[pfinal], &sd)?.remove(0);
+    let zf_ho = f.ev.z(&f.heldout, &[pfinal], &sd)?.remove(0);
+    let final_curves = (0..keys.len()).map(|k| f.ev.curve(k, &pfinal, cfg.seed)).collect::<Result<Vec<_>, _>>()?;
+    ctl.report(0.95, "wall fit: done");
+    Ok(WallFit {
+        heldout: f.heldout,
+        base_mu,
+        candidates,
+        also_consistent_with: also,
+        missing_physics: missing,
+        fitted: fitted_params,
+        errors: Errors {
+            fitted_before: loss(&zb_fit),
+            fitted_after: loss(&zf_fit),
+            heldout_before: loss(&zb_ho),
+            heldout_after: loss(&zf_ho),
+            n_fitted: zb_fit.iter().filter(|v| v.is_finite()).count(),
+            n_heldout: zb_ho.iter().filter(|v| v.is_finite()).count(),
+        },
+        final_curves,
+        sd,
+        simulations: f.ev.count.load(Ordering::Relaxed),
+        notes,
+    })
+}
+
+/// Indistinguishable from the best: total losses within 2 SE.
+fn mark_indistinguishable(results: &mut [Scored]) {
+    if let Some(((best, _, cb, zb), rest)) = results.split_first_mut() {
+        for (r, _, c, z) in rest.iter() {
+            let (diff, se) = paired_gain(z, zb);
+            if diff < 2.0 * se {
+                best.indistinguishable_from.push(Indistinguishable {
+                    name: r.name.clone(),
+                    loss_difference: diff,
+                    se,
+                    separating_test: cb.separating_test(*c).into(),
+                });
             }
-        })
-        .collect();
-    let mut evaluated: Vec<(Candidate, Vec<Params>)> = Vec::new();
-    for (ci, &cand) in cands.iter().enumerate() {
-        ctl.report(0.3 + 0.55 * ci as f64 / cands.len().max(1) as f64, &format!("wall fit: {}", cand.name()));
-        let grid = cand.default_grid();
-        let mut pts: Vec<Params> = grid
+        }
+    }
+}
+
+impl WallFitter<'_> {
+    /// Loss of the fitted recordings at `p` against the sd `sd`.
+    fn fitted_loss(&self, p: Params, sd: &[[f64; 5]]) -> Result<f64, DiagnoseError> {
+        Ok(loss(&self.ev.z(&self.fitted, &[p], sd)?[0]))
+    }
+
+    /// Stage 1, the base model: the scenario's μ, or μ by golden section on the fitted branch
+    /// with `calibrate_mu`. Sets `pb` and `k_base`; returns μ as a fitted parameter.
+    fn base_model(&mut self, sd0: &[[f64; 5]], notes: &mut Vec<String>) -> Result<FittedParameter, DiagnoseError> {
+        let cfg = self.cfg;
+        let mu0 = cfg.scenario.model.material.contact.mu();
+        let p0 = Params::base(mu0, cfg.scenario.wall_friction);
+        self.k_base = if cfg.calibrate_mu { 1.0 } else { 0.0 };
+        if cfg.calibrate_mu {
+            let evals = golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| {
+                self.fitted_loss(Params { mu, ..p0 }, sd0)
+            })?;
+            let (mu, _) = evals.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).expect("evaluations");
+            let (_, _, iv) = profile_interval(evals.clone(), &[], 1.0, 1.0);
+            self.pb = Params { mu, ..p0 };
+            Ok(FittedParameter { name: "mu".into(), value: mu, interval: iv, unit: "-".into() })
+        } else {
+            notes.push(format!(
+                "μ = {mu0:.4} is the scenario's (calibrate it on direct shear first; calibrate_mu fits it to the fitted \
+                 branch, where it can absorb a missing wall friction)"
+            ));
+            self.pb = p0;
+            Ok(FittedParameter { name: "mu".into(), value: mu0, interval: [f64::NAN, f64::NAN], unit: "-".into() })
+        }
+    }
+
+    /// Stage 2, the candidates the rig supports: the grid × μ factors, then golden section on the
+    /// magnitude (with the base's sd). Returns every candidate's evaluated points.
+    fn candidates(
+        &self,
+        sd0: &[[f64; 5]],
+        notes: &mut Vec<String>,
+    ) -> Result<Vec<(Candidate, Vec<Params>)>, DiagnoseError> {
+        let (cfg, pb) = (self.cfg, self.pb);
+        let factors: Vec<f64> = if cfg.calibrate_mu { cfg.mu_factors.clone() } else { vec![1.0] };
+        let cands: Vec<Candidate> = cfg
+            .candidates
             .iter()
-            .flat_map(|&m| {
-                factors.iter().map(move |&f| Params { mu: (pb.mu * f).clamp(0.01, 2.0), ..pb }.with(cand, m))
+            .copied()
+            .filter(|&c| match wall_supports(&cfg.scenario, c) {
+                Ok(()) => true,
+                Err(why) => {
+                    notes.push(format!("{}: not fitted ({why})", c.name()));
+                    false
+                }
             })
             .collect();
-        let ls: Vec<f64> = ev.z(&fitted, &pts, &sd0)?.iter().map(|z| loss(z)).collect();
-        let bi = (0..pts.len()).min_by(|&a, &b| ls[a].total_cmp(&ls[b])).unwrap_or(0);
-        let gi = bi / factors.len();
-        let (lo, hi) = (grid[gi.saturating_sub(1)], grid[(gi + 1).min(grid.len() - 1)]);
-        let mu_g = pts[bi].mu;
-        if cfg.refine_iters > 0 && hi > lo {
-            let more = golden(lo.ln(), hi.ln(), cfg.refine_iters.saturating_sub(2), |x| {
-                lf(Params { mu: mu_g, ..pb }.with(cand, x.exp()))
-            })?;
-            pts.extend(more.into_iter().map(|(x, _)| Params { mu: mu_g, ..pb }.with(cand, x.exp())));
+        let mut evaluated: Vec<(Candidate, Vec<Params>)> = Vec::new();
+        for (ci, &cand) in cands.iter().enumerate() {
+            self.ev
+                .ctl
+                .report(0.3 + 0.55 * ci as f64 / cands.len().max(1) as f64, &format!("wall fit: {}", cand.name()));
+            let grid = cand.default_grid();
+            let mut pts: Vec<Params> = grid
+                .iter()
+                .flat_map(|&m| {
+                    factors.iter().map(move |&f| Params { mu: (pb.mu * f).clamp(0.01, 2.0), ..pb }.with(cand, m))
+                })
+                .collect();
+            let ls: Vec<f64> = self.ev.z(&self.fitted, &pts, sd0)?.iter().map(|z| loss(z)).collect();
+            let bi = (0..pts.len()).min_by(|&a, &b| ls[a].total_cmp(&ls[b])).unwrap_or(0);
+            let gi = bi / factors.len();
+            let (lo, hi) = (grid[gi.saturating_sub(1)], grid[(gi + 1).min(grid.len() - 1)]);
+            let mu_g = pts[bi].mu;
+            if cfg.refine_iters > 0 && hi > lo {
+                let more = golden(lo.ln(), hi.ln(), cfg.refine_iters.saturating_sub(2), |x| {
+                    self.fitted_loss(Params { mu: mu_g, ..pb }.with(cand, x.exp()), sd0)
+                })?;
+                pts.extend(more.into_iter().map(|(x, _)| Params { mu: mu_g, ..pb }.with(cand, x.exp())));
+            }
+            evaluated.push((cand, pts));
         }
-        evaluated.push((cand, pts));
+        Ok(evaluated)
     }
-    // 3. score every candidate from its evaluated points against an sd (no new runs: memoised)
-    let score = |sd: &[[f64; 5]]| -> Result<(Vec<Scored>, [Vec<f64>; 2]), DiagnoseError> {
-        let zb_fit = ev.z(&fitted, &[pb], sd)?.remove(0);
-        let zb_ho = ev.z(&heldout, &[pb], sd)?.remove(0);
+
+    /// Stage 3: scores every candidate from its evaluated points against the sd `sd` (no new runs:
+    /// memoised), ranked by fitted loss; with the base model's z on the fitted and held-out sets.
+    fn score(
+        &self,
+        evaluated: &[(Candidate, Vec<Params>)],
+        sd: &[[f64; 5]],
+    ) -> Result<(Vec<Scored>, [Vec<f64>; 2]), DiagnoseError> {
+        let (pb, k_base) = (self.pb, self.k_base);
+        let zb_fit = self.ev.z(&self.fitted, &[pb], sd)?.remove(0);
+        let zb_ho = self.ev.z(&self.heldout, &[pb], sd)?.remove(0);
         let lb_fit = loss(&zb_fit);
         let nfit = zb_fit.iter().filter(|v| v.is_finite()).count();
-        let ln_n = (nfit.max(1) as f64).ln();
         let dof = (nfit as f64 - k_base - 1.0).max(1.0);
         let mut out = Vec::new();
-        for (cand, pts) in &evaluated {
-            let ls: Vec<f64> = ev.z(&fitted, pts, sd)?.iter().map(|z| loss(z)).collect();
+        for (cand, pts) in evaluated {
+            let ls: Vec<f64> = self.ev.z(&self.fitted, pts, sd)?.iter().map(|z| loss(z)).collect();
             // profile: the best evaluated point at each magnitude
             let mut best: Vec<(f64, f64, Params)> = Vec::new();
             for (p, &l) in pts.iter().zip(&ls) {
@@ -293,11 +342,11 @@ pub(crate) fn fit_wall(
                 }
             }
             let prof: Vec<(f64, f64)> = best.iter().map(|b| (b.0, b.1)).collect();
-            let (mbest, lfit, interval) = profile_interval(prof, &[], dof, cfg.interval_delta_chi2);
+            let (mbest, lfit, interval) = profile_interval(prof, &[], dof, self.cfg.interval_delta_chi2);
             let pc = best.iter().find(|b| b.0 == mbest).map_or(pb, |b| b.2);
-            let zc_fit = ev.z(&fitted, &[pc], sd)?.remove(0);
-            let zc_ho = ev.z(&heldout, &[pc], sd)?.remove(0);
-            let bic = [lb_fit + k_base * ln_n, lfit + (k_base + 1.0) * ln_n];
+            let zc_fit = self.ev.z(&self.fitted, &[pc], sd)?.remove(0);
+            let zc_ho = self.ev.z(&self.heldout, &[pc], sd)?.remove(0);
+            let bic = bic(lb_fit, lfit, k_base, nfit);
             out.push((
                 CandidateResult::new(*cand, &pc, interval, lfit, loss(&zc_ho), paired_gain(&zb_ho, &zc_ho), bic),
                 pc,
@@ -307,21 +356,28 @@ pub(crate) fn fit_wall(
         }
         out.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
         Ok((out, [zb_fit, zb_ho]))
-    };
-    let (mut results, mut zb) = score(&sd0)?;
-    // 4. the scatter at the best candidate's fitted point
-    let mut sd = sd0.clone();
-    if let Some((best, pc, _, _)) = results.first() {
-        ctl.report(0.9, "wall fit: scatter at the fit");
+    }
+
+    /// Stage 4, the scatter at the best candidate's fitted point `pc`: run on every scatter seed;
+    /// where its realisations scatter more than the base model's, that variance replaces the
+    /// base's in `sd`. Returns the note saying so, where `sd` changed.
+    fn scatter_at_fit(
+        &self,
+        best: &CandidateResult,
+        pc: &Params,
+        sd: &mut [[f64; 5]],
+    ) -> Result<Option<String>, DiagnoseError> {
+        let (cfg, ev) = (self.cfg, &self.ev);
+        let sd0 = sd.to_vec();
         let ns = cfg.scatter_seeds.max(2) as u64;
-        let jobs: Vec<(usize, u64)> = (0..keys.len()).flat_map(|k| (0..ns).map(move |s| (k, s))).collect();
+        let jobs: Vec<(usize, u64)> = (0..ev.keys.len()).flat_map(|k| (0..ns).map(move |s| (k, s))).collect();
         jobs.par_iter().map(|&(k, s)| ev.curve(k, pc, cfg.seed + s).map(|_| ())).collect::<Result<(), _>>()?;
-        let feats: Vec<[f64; 5]> = (0..targets.len())
+        let feats: Vec<[f64; 5]> = (0..ev.targets.len())
             .flat_map(|i| (0..ns).map(move |s| (i, s)))
             .map(|(i, s)| ev.features(i, pc, cfg.seed + s))
             .collect::<Result<_, _>>()?;
         let mut raised = Vec::new();
-        for (i, t) in targets.iter().enumerate() {
+        for (i, t) in ev.targets.iter().enumerate() {
             for j in (0..5).filter(|&j| sd0[i][j].is_finite()) {
                 let v: Vec<f64> =
                     (0..ns as usize).map(|s| feats[i * ns as usize + s][j]).filter(|x| x.is_finite()).collect();
@@ -343,83 +399,35 @@ pub(crate) fn fit_wall(
                 }
             }
         }
-        if sd != sd0 {
-            notes.push(format!(
+        Ok((sd != &sd0[..]).then(|| {
+            format!(
                 "the best candidate's fit ({} {:.4}) scatters more between packing realisations than the base model; \
                  its variance replaced the base's where larger, and every candidate was scored again with it{}",
                 best.name,
                 best.value,
                 if raised.is_empty() { String::new() } else { format!(" (sd raised: {})", raised.join(", ")) }
-            ));
-            (results, zb) = score(&sd)?;
-        }
+            )
+        }))
     }
-    let [zb_fit, zb_ho] = zb;
-    let (lb_fit, lb_ho) = (loss(&zb_fit), loss(&zb_ho));
-    let nfit = zb_fit.iter().filter(|v| v.is_finite()).count();
-    // 5. indistinguishable from the best: total losses within 2 SE
-    if let Some(((best, _, cb, zb), rest)) = results.split_first_mut() {
-        for (r, _, c, z) in rest.iter() {
-            let (diff, se) = paired_gain(z, zb);
-            if diff < 2.0 * se {
-                best.indistinguishable_from.push(Indistinguishable {
-                    name: r.name.clone(),
-                    loss_difference: diff,
-                    se,
-                    separating_test: cb.separating_test(*c).into(),
-                });
-            }
+
+    /// Stage 5, the verdict: the best candidate if it passes the acceptance rule. Returns
+    /// `missing_physics`, the final model and its parameters.
+    fn verdict(&self, results: &mut [Scored], base_mu: &FittedParameter) -> (String, Params, Vec<FittedParameter>) {
+        let mut fitted_params = vec![base_mu.clone()];
+        let Some((r, p, _, _)) = results.first_mut().filter(|r| r.0.passes_acceptance()) else {
+            return ("none".into(), self.pb, fitted_params);
+        };
+        r.accepted = true;
+        if self.cfg.calibrate_mu {
+            fitted_params[0] =
+                FittedParameter { name: "mu".into(), value: p.mu, interval: [f64::NAN, f64::NAN], unit: "-".into() };
         }
+        fitted_params.push(FittedParameter {
+            name: r.parameter.clone(),
+            value: r.value,
+            interval: r.interval,
+            unit: r.unit.clone(),
+        });
+        (r.name.clone(), *p, fitted_params)
     }
-    // 6. verdict
-    let mut missing = "none".to_string();
-    let mut pfinal = pb;
-    let mut fitted_params = vec![base_mu.clone()];
-    if let Some((r, p, _, _)) = results.first_mut() {
-        if r.passes_acceptance() {
-            r.accepted = true;
-            missing = r.name.clone();
-            pfinal = *p;
-            if cfg.calibrate_mu {
-                fitted_params[0] = FittedParameter {
-                    name: "mu".into(),
-                    value: p.mu,
-                    interval: [f64::NAN, f64::NAN],
-                    unit: "-".into(),
-                };
-            }
-            fitted_params.push(FittedParameter {
-                name: r.parameter.clone(),
-                value: r.value,
-                interval: r.interval,
-                unit: r.unit.clone(),
-            });
-        }
-    }
-    let candidates: Vec<CandidateResult> = results.iter().map(|r| r.0.clone()).collect();
-    let also = also_consistent(&candidates);
-    let zf_fit = ev.z(&fitted, &[pfinal], &sd)?.remove(0);
-    let zf_ho = ev.z(&heldout, &[pfinal], &sd)?.remove(0);
-    let final_curves = (0..keys.len()).map(|k| ev.curve(k, &pfinal, cfg.seed)).collect::<Result<Vec<_>, _>>()?;
-    ctl.report(0.95, "wall fit: done");
-    Ok(WallFit {
-        heldout,
-        base_mu,
-        candidates,
-        also_consistent_with: also,
-        missing_physics: missing,
-        fitted: fitted_params,
-        errors: Errors {
-            fitted_before: lb_fit,
-            fitted_after: loss(&zf_fit),
-            heldout_before: lb_ho,
-            heldout_after: loss(&zf_ho),
-            n_fitted: nfit,
-            n_heldout: zb_ho.iter().filter(|v| v.is_finite()).count(),
-        },
-        final_curves,
-        sd,
-        simulations: ev.count.load(Ordering::Relaxed),
-        notes,
-    })
 }

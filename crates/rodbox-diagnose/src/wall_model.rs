@@ -1,0 +1,310 @@
+//! The wall test as the wall diagnosis runs it: its settings, the scenario of one packing
+//! realisation in one branch with a parameter point applied, one simulated branch, and a
+//! simulated curve on the recording's instrument.
+//!
+//! Why a module of its own: locating the mismatch ([`crate::wall_diagnose`]) and fitting the
+//! candidates ([`crate::wall_fit`]) both run the wall test the same way; keeping what they share
+//! here lets the fit sit below the locating step instead of each depending on the other.
+
+use crate::candidate::{apply_contact, apply_wall_rig, Candidate, Params};
+use crate::error::DiagnoseError;
+use crate::features::Instrument;
+use rodbox_scenarios::wall::{self, BackfillPacking, WallMode, WallTestSpec};
+use rodbox_scenarios::Control;
+use serde::{Deserialize, Serialize};
+
+/// Jitter (in rod diameters) that makes a realisation of a packing without a seed of its own.
+const JITTER_D: f64 = 1e-4;
+/// Settings of a wall diagnosis.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct WallDiagnoseConfig {
+    /// The rig and the base model; `mode`, the branch's `*_max_ratio` and the packing's seed are
+    /// replaced per recording and realisation.
+    pub scenario: WallTestSpec,
+    /// Packing realisations per recording (default 3, at least 2).
+    pub scatter_seeds: usize,
+    /// Relative model-form tolerance added to every region's sd, as a fraction of the recorded
+    /// value's magnitude (default 0.02).
+    pub model_tolerance: f64,
+    /// First packing seed of the realisations (default 1; realisation i uses `seed + i`).
+    pub seed: u64,
+    /// Candidates fitted when there are recordings on both branches (default: wall friction,
+    /// cohesion, rolling resistance, Hertz contact; empty: locate the mismatch only).
+    #[serde(default = "default_wall_candidates")]
+    pub candidates: Vec<Candidate>,
+    /// The branch held out for validation (default passive).
+    #[serde(default)]
+    pub holdout: WallHoldout,
+    /// Fit μ to the fitted branch (default false: the scenario's μ, calibrated on direct shear;
+    /// see [`crate::wall_fit`]).
+    #[serde(default)]
+    pub calibrate_mu: bool,
+    /// μ search range of `calibrate_mu` (default [0.05, 1.5]).
+    #[serde(default = "default_mu_range")]
+    pub mu_range: [f64; 2],
+    /// Golden-section iterations of `calibrate_mu` (default 5).
+    #[serde(default = "default_golden_iters")]
+    pub golden_iters: usize,
+    /// μ factors around the calibrated μ at which candidates are fitted (`calibrate_mu` only;
+    /// default {0.85, 1, 1.15}).
+    #[serde(default = "default_mu_factors")]
+    pub mu_factors: Vec<f64>,
+    /// Evaluations of the golden-section refinement of a candidate's magnitude (default 4).
+    #[serde(default = "default_refine_iters")]
+    pub refine_iters: usize,
+    /// Δχ² of the magnitude interval before the reduced-chi-square scaling (default 4: 2 sd).
+    #[serde(default = "default_delta_chi2")]
+    pub interval_delta_chi2: f64,
+    /// The branch of each recording, in order, as declared by the user (`--branch`); empty: each
+    /// is inferred ([`infer_branch`]).
+    #[serde(default)]
+    pub branches: Vec<WallBranch>,
+    /// Averaging window of every record (mm of wall displacement; `--window-mm`); None: each
+    /// record's spacing ([`Instrument::of`]).
+    #[serde(default)]
+    pub window_mm: Option<f64>,
+}
+
+/// The branch of a wall recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum WallBranch {
+    /// The wall moves away from the backfill.
+    Active,
+    /// The wall moves into the backfill.
+    Passive,
+}
+
+impl std::str::FromStr for WallBranch {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim().to_lowercase().as_str() {
+            "active" => Ok(Self::Active),
+            "passive" => Ok(Self::Passive),
+            o => Err(format!("branch `{o}`: expected active or passive")),
+        }
+    }
+}
+
+/// The branch of the wall test held out for validation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallHoldout {
+    /// Fit the active branch, validate on the passive one.
+    #[default]
+    Passive,
+    /// Fit the passive branch, validate on the active one.
+    Active,
+}
+
+fn default_wall_candidates() -> Vec<Candidate> {
+    vec![Candidate::WallFriction, Candidate::Cohesion, Candidate::RollingResistance, Candidate::HertzContact]
+}
+fn default_mu_range() -> [f64; 2] {
+    [0.05, 1.5]
+}
+fn default_golden_iters() -> usize {
+    5
+}
+fn default_mu_factors() -> Vec<f64> {
+    vec![0.85, 1.0, 1.15]
+}
+fn default_refine_iters() -> usize {
+    4
+}
+fn default_delta_chi2() -> f64 {
+    4.0
+}
+
+impl Default for WallDiagnoseConfig {
+    fn default() -> Self {
+        Self {
+            scenario: WallTestSpec::default(),
+            scatter_seeds: 3,
+            model_tolerance: 0.02,
+            seed: 1,
+            candidates: default_wall_candidates(),
+            holdout: WallHoldout::default(),
+            calibrate_mu: false,
+            mu_range: default_mu_range(),
+            golden_iters: default_golden_iters(),
+            mu_factors: default_mu_factors(),
+            refine_iters: default_refine_iters(),
+            interval_delta_chi2: default_delta_chi2(),
+            branches: Vec::new(),
+            window_mm: None,
+        }
+    }
+}
+
+/// A curve (wall displacement in mm, + away from the backfill, and K).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct WallCurve {
+    /// Wall displacement (mm).
+    pub u_mm: Vec<f64>,
+    /// Earth-pressure coefficient K (-).
+    pub k: Vec<f64>,
+}
+
+/// Region values of a wall curve on a given branch: [`crate::wall_recording::wall_features`], with the branch-dependent
+/// regions (plateau or peak, mobilisation) recomputed by the same rules when the K-based reading
+/// of the branch differs from `active`. Where the running mean of K never covers 90 % of the way
+/// from K0 to the branch's extreme (the extreme lies on K0's other side), the mobilisation
+/// displacement is the |u| of the extreme.
+pub fn branch_features(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
+    crate::wall_recording::wall_features_on(u_mm, k, Some(active)).values
+}
+
+/// Median |Δu| between samples (mm), 0 for fewer than 2 samples.
+pub(crate) fn spacing(u: &[f64]) -> f64 {
+    let mut d: Vec<f64> = u.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    d.sort_by(|a, b| a.total_cmp(b));
+    d[d.len() / 2]
+}
+
+/// A lower bound of the settled backfill height (m): the rods' area over the box width (a
+/// porosity of 0), so that a wall travel sized on it reaches any recorded displacement.
+pub(crate) fn height_lower_bound(spec: &WallTestSpec) -> f64 {
+    let d = spec.diameter;
+    let w = spec.columns as f64 * d;
+    let area = |n: usize, dmin: f64| n as f64 * std::f64::consts::PI * 0.25 * dmin * dmin;
+    let a = match &spec.packing {
+        BackfillPacking::Square { diameter_spread_m, .. } => area(spec.columns * spec.layers, d - diameter_spread_m),
+        BackfillPacking::Hexagonal => area(spec.layers * (spec.columns - 1), d),
+        BackfillPacking::Random { dispersion, .. } | BackfillPacking::Deposited { dispersion, .. } => {
+            area(spec.columns * spec.layers, d * (1.0 - dispersion))
+        }
+        BackfillPacking::Disks { disks } => disks.iter().map(|k| std::f64::consts::PI * k.radius * k.radius).sum(),
+    };
+    a / w
+}
+
+/// The scenario of realisation `seed` in the given branch, to a displacement of `umax_mm`.
+pub(crate) fn realisation_spec(
+    base: &WallTestSpec,
+    active: bool,
+    umax_mm: f64,
+    seed: u64,
+) -> Result<WallTestSpec, DiagnoseError> {
+    let mut s = base.clone();
+    s.mode = if active { WallMode::Active } else { WallMode::Passive };
+    let ratio = 1e-3 * umax_mm / height_lower_bound(base);
+    if !(1e-5..=0.5).contains(&ratio) {
+        return Err(DiagnoseError::Input(format!(
+            "a wall displacement of {umax_mm:.4} mm is {ratio:.2e} of the backfill height; the wall test runs 1e-5 to 0.5"
+        )));
+    }
+    if active {
+        s.active_max_ratio = ratio;
+    } else {
+        s.passive_max_ratio = ratio;
+    }
+    match &mut s.packing {
+        BackfillPacking::Random { seed: ps, .. }
+        | BackfillPacking::Deposited { seed: ps, .. }
+        | BackfillPacking::Square { seed: ps, .. } => *ps = seed,
+        BackfillPacking::Hexagonal | BackfillPacking::Disks { .. } => {
+            s.initial_jitter_m = s.initial_jitter_m.max(JITTER_D * s.diameter);
+            s.jitter_seed = seed;
+        }
+    }
+    // a square lattice without a diameter spread has a seed that changes nothing: jitter it too
+    if matches!(s.packing, BackfillPacking::Square { diameter_spread_m, .. } if diameter_spread_m == 0.0) {
+        s.initial_jitter_m = s.initial_jitter_m.max(JITTER_D * s.diameter);
+        s.jitter_seed = seed;
+    }
+    Ok(s)
+}
+
+/// One simulated branch: the curve (mm, K) cut at `umax_mm`, and the run's notes.
+pub(crate) fn simulate(
+    spec: &WallTestSpec,
+    umax_mm: f64,
+    ctl: &Control,
+) -> Result<(WallCurve, Vec<String>), DiagnoseError> {
+    if ctl.cancelled() {
+        return Err(DiagnoseError::Cancelled);
+    }
+    let own = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
+    let r = wall::run(spec, &own)?;
+    if r.partial && ctl.cancelled() {
+        return Err(DiagnoseError::Cancelled);
+    }
+    let b = r.branches.first().ok_or_else(|| DiagnoseError::Input("the wall test ran no branch".into()))?;
+    let ratio = b.curve.column("displacement_ratio").unwrap_or_default();
+    let k = b.curve.column("k_h").unwrap_or_default();
+    let u: Vec<f64> = ratio.iter().map(|x| x * r.height_m * 1e3).collect();
+    let tol = 0.5 * spacing(&u);
+    let keep = u.iter().take_while(|x| x.abs() <= umax_mm + tol).count();
+    let mut notes = r.notes.clone();
+    let reached = u.get(keep.saturating_sub(1)).map(|x| x.abs()).unwrap_or(0.0);
+    if reached + tol < umax_mm {
+        notes.push(format!("the simulation reached {reached:.4} mm of the recording's {umax_mm:.4} mm"));
+    }
+    // the settled state before the wall moves (K0 of the at-rest window), as a recording's first record
+    let mut cu = vec![0.0];
+    cu.extend_from_slice(&u[..keep]);
+    let mut ck = vec![r.k0];
+    ck.extend_from_slice(&k[..keep]);
+    Ok((WallCurve { u_mm: cu, k: ck }, notes))
+}
+
+/// A simulated curve as the recording's instrument would have recorded it: K sampled at the
+/// recording's |u| (`inst`, abscissae as magnitudes along the wall's path), each record the mean
+/// over its window, quantised at `qk` ([`Instrument::record`]). Empty where the run failed.
+pub(crate) fn as_recorded(c: &WallCurve, inst: &Instrument, qk: f64) -> WallCurve {
+    if c.u_mm.is_empty() {
+        return WallCurve::default();
+    }
+    let ua: Vec<f64> = c.u_mm.iter().map(|x| x.abs()).collect();
+    WallCurve { u_mm: inst.at_mm.clone(), k: inst.record(&ua, &c.k, qk) }
+}
+
+/// The region values of a simulated curve on the recording's instrument (+∞ where the run failed).
+pub(crate) fn recorded_features(c: &WallCurve, inst: &Instrument, qk: f64, active: bool) -> [f64; 5] {
+    if c.u_mm.is_empty() {
+        return [f64::INFINITY; 5];
+    }
+    let r = as_recorded(c, inst, qk);
+    branch_features(&r.u_mm, &r.k, active)
+}
+
+/// One recording as the fit sees it.
+#[derive(Debug, Clone)]
+pub(crate) struct Target {
+    /// Index of its (branch, travel) key.
+    pub key: usize,
+    /// Active branch.
+    pub active: bool,
+    /// The recording's instrument: a simulated curve is compared as it would have recorded it.
+    pub inst: Instrument,
+    /// The recording's K quantum (0: not quantised).
+    pub qk: f64,
+    /// Recorded region values.
+    pub features: [f64; 5],
+    /// sd of one evaluation's residual per region (NaN: the region is not compared).
+    pub sd: [f64; 5],
+    /// The base model's realisation variance per region (its part `2·var` of `sd²`).
+    pub var_sim: [f64; 5],
+}
+
+/// The scenario with the parameters `p`: the contact law ([`apply_contact`]), the rig candidates
+/// ([`apply_wall_rig`]: wall friction, size dispersion of a random or deposited backfill; `Err`
+/// for what the wall rig cannot carry) and the speeds.
+pub fn wall_spec_with(base: &WallTestSpec, p: &Params) -> Result<WallTestSpec, DiagnoseError> {
+    let mut s = base.clone();
+    apply_contact(&mut s.model.material.contact, p);
+    apply_wall_rig(&mut s, p).map_err(DiagnoseError::Input)?;
+    s.active_speed_m_per_s *= p.speed_factor;
+    s.passive_speed_m_per_s *= p.speed_factor;
+    Ok(s)
+}
+
+/// Whether the wall rig models candidate `c` on this scenario ([`Candidate::wall_support`]).
+pub fn wall_supports(spec: &WallTestSpec, c: Candidate) -> Result<(), &'static str> {
+    c.wall_support(spec)
+}
