@@ -34,7 +34,7 @@ pub(crate) fn feature_scale(rec: &[Features]) -> [f64; NF] {
     let mut scale = [0.0; NF];
     for (j, s) in scale.iter_mut().enumerate() {
         let vals: Vec<f64> = rec.iter().map(|r| r.values[j].abs()).filter(|v| v.is_finite()).collect();
-        *s = if vals.is_empty() { 0.0 } else { vals.iter().sum::<f64>() / vals.len() as f64 };
+        *s = rodbox_theory::mean(&vals).unwrap_or(0.0);
     }
     scale
 }

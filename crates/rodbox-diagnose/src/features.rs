@@ -39,6 +39,7 @@
 //! recording's abscissae, averaged over each record's window, quantised at the recording's quantum),
 //! so that a feature means the same on both sides whatever the recording's sampling density.
 
+use rodbox_theory::moving_average;
 use serde::{Deserialize, Serialize};
 
 /// Names of the features, in the order of [`Features::values`].
@@ -75,18 +76,6 @@ pub fn mean_var(v: &[f64]) -> (f64, f64) {
     (m, var)
 }
 
-/// Running mean over a centred window of `w` samples (shrunk at the ends).
-pub fn running_mean(x: &[f64], w: usize) -> Vec<f64> {
-    let h = w / 2;
-    (0..x.len())
-        .map(|i| {
-            let a = i.saturating_sub(h);
-            let b = (i + h + 1).min(x.len());
-            x[a..b].iter().sum::<f64>() / (b - a) as f64
-        })
-        .collect()
-}
-
 fn mean_where(u: &[f64], x: &[f64], lo: f64, hi: f64) -> (f64, usize) {
     let sel: Vec<f64> =
         u.iter().zip(x).filter(|(&ui, _)| ui >= lo - 1e-9 && ui <= hi + 1e-9).map(|(_, &v)| v).collect();
@@ -102,7 +91,7 @@ pub fn noise_sd(x: &[f64]) -> f64 {
     if x.len() < 6 {
         return 0.0;
     }
-    let m = running_mean(x, 5);
+    let m = moving_average(x, 2);
     let mut d: Vec<f64> = x.iter().zip(&m).map(|(a, b)| (a - b).abs()).collect();
     d.sort_by(|a, b| a.total_cmp(b));
     let mad = d[d.len() / 2];
@@ -270,13 +259,13 @@ pub fn features(u: &[f64], tau: &[f64], v: &[f64]) -> Features {
     let tol = half_spacing(u);
     let (slope, _) = slope_over(u, tau, s0(l), tol);
     let (early, _) = slope_over(u, tau, se(u, l), tol);
-    let sm = running_mean(tau, 5);
+    let sm = moving_average(tau, 2);
     let peak = sm.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let ip = peak_index(&sm, peak);
     let (soft_mean, _) = mean_where(u, tau, 0.25 * l, 0.5 * l);
     let (resid, _) = mean_where(u, tau, 2.0 * l / 3.0, l);
     let (maxd, endd) = if v.len() >= n && n > 0 {
-        let vm = running_mean(&v[..n], 5);
+        let vm = moving_average(&v[..n], 2);
         let maxd = vm.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         (maxd, mean_where(u, &v[..n], 2.0 * l / 3.0, l).0)
     } else {
@@ -303,7 +292,7 @@ pub fn feature_sd(u: &[f64], tau: &[f64], v: &[f64]) -> [f64; NF] {
     let early_sd = st * (12.0 / count(0.0, s_e + tol)).sqrt() / s_e.max(1e-9);
     let peak_sd = st / 5f64.sqrt();
     // Peak location: half the width of the plateau within 2 sd of the peak.
-    let sm = running_mean(tau, 5);
+    let sm = moving_average(tau, 2);
     let f = features(u, tau, v);
     let ip = u.iter().position(|&x| x == f.values[2]).unwrap_or(0);
     let thr = f.values[1] - 2.0 * peak_sd;

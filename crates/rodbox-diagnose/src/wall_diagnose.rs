@@ -51,7 +51,7 @@ pub use crate::wall_model::{branch_features, WallBranch, WallCurve, WallDiagnose
 
 use crate::accept::{AlsoConsistent, CandidateResult, Errors, FittedParameter};
 use crate::error::DiagnoseError;
-use crate::features::{mean_var, noise_sd, quantum, running_mean, Instrument};
+use crate::features::{mean_var, noise_sd, quantum, Instrument};
 use crate::wall_model::{height_lower_bound, realisation_spec, recorded_features, simulate, spacing, Target};
 use crate::wall_recording::{
     at_rest_records, k0_records, starts_at_rest, WallNorm, WallRecording, WALL_FEATURE_NAMES, WALL_FEATURE_UNITS,
@@ -201,7 +201,7 @@ pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
     let ext_sd = s / 5f64.sqrt();
     let v = branch_features(u, k, active);
     let goal = v[0] + 0.9 * (if active { v[2] } else { v[3] } - v[0]);
-    let run = running_mean(k, 5);
+    let run = rodbox_theory::moving_average(k, 2);
     let thr = 2.0 * ext_sd;
     let near: Vec<f64> = (0..n).filter(|&i| (run[i] - goal).abs() <= thr).map(|i| u[i].abs()).collect();
     let spacing = spacing(u);
@@ -246,7 +246,7 @@ pub fn infer_branch(u_mm: &[f64], k: &[f64]) -> Result<(bool, String), String> {
         ));
     }
     let k0 = k[..rest].iter().sum::<f64>() / rest as f64;
-    let run = running_mean(&k[rest..], 5);
+    let run = rodbox_theory::moving_average(&k[rest..], 2);
     let s = noise_sd(&k[rest..]) / 5f64.sqrt();
     let fall = (k0 - run.iter().cloned().fold(f64::INFINITY, f64::min)).max(0.0);
     let rise = (run.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - k0).max(0.0);

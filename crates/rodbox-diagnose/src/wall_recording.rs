@@ -261,13 +261,7 @@ pub fn wall_features_on(u_mm: &[f64], k: &[f64], branch: Option<bool>) -> WallFe
     let k0 = k[..rest].iter().sum::<f64>() / rest as f64;
     let last: Vec<f64> = (0..n).filter(|&i| u_mm[i].abs() >= 2.0 / 3.0 * umax).map(|i| k[i]).collect();
     let residual = last.iter().sum::<f64>() / last.len().max(1) as f64;
-    let run: Vec<f64> = (0..n)
-        .map(|i| {
-            let a = i.saturating_sub(2);
-            let b = (i + 3).min(n);
-            k[a..b].iter().sum::<f64>() / (b - a) as f64
-        })
-        .collect();
+    let run = rodbox_theory::moving_average(&k[..n], 2);
     let active = branch.unwrap_or(residual < k0);
     let (plateau, peak, target) = if active {
         let m = run.iter().cloned().fold(k0, f64::min);
