@@ -265,19 +265,6 @@ pub fn profile_interval(
     (xb, fb, [lo.min(res_lo).exp(), hi.max(res_hi).exp()])
 }
 
-/// Two-sided 97.5 % quantile of Student's t with `nu` degrees of freedom (2 for ν > 30).
-fn t975(nu: usize) -> f64 {
-    const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
-        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-    ];
-    if nu == 0 {
-        f64::INFINITY
-    } else {
-        T.get(nu - 1).copied().unwrap_or(2.0)
-    }
-}
-
 /// The magnitude interval with the realisation error of the fit: `profile` is the profile-loss
 /// interval of the best magnitude `best` (noise, scaled for misfit; see [`profile_interval`]) and
 /// `estimates` the magnitudes fitted on other packing seeds (the realisation of the diagnosis's
@@ -294,7 +281,8 @@ pub fn realisation_interval(best: f64, profile: [f64; 2], estimates: &[f64]) -> 
     }
     l.push(best.ln());
     let s = mean_var(&l).1.sqrt();
-    let w = t975(l.len() - 1) * std::f64::consts::SQRT_2 * s;
+    // ν ≥ 1: `l` holds the best and at least one estimate
+    let w = rodbox_theory::t_critical_95(l.len() - 1).unwrap_or(f64::INFINITY) * std::f64::consts::SQRT_2 * s;
     let (lb, lo, hi) = (best.ln(), profile[0].ln(), profile[1].ln());
     let dlo = ((lb - lo).max(0.0).powi(2) + w * w).sqrt();
     let dhi = ((hi - lb).max(0.0).powi(2) + w * w).sqrt();
