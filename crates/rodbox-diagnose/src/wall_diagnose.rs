@@ -350,6 +350,9 @@ pub fn diagnose_wall(
     })
 }
 
+/// The distinct (active, largest |u|) pairs of the recordings, and each recording's index into them.
+type BranchKeys = (Vec<(bool, f64)>, Vec<usize>);
+
 /// The branch and travel of each recording: the distinct (active, largest |u|) pairs, and each
 /// recording's index into them (recordings with the same pair share their simulations). A branch
 /// not declared is inferred ([`infer_branch`]) and the reading noted.
@@ -357,7 +360,7 @@ fn branch_keys(
     cfg: &WallDiagnoseConfig,
     recordings: &[WallRecording],
     notes: &mut Vec<String>,
-) -> Result<(Vec<(bool, f64)>, Vec<usize>), DiagnoseError> {
+) -> Result<BranchKeys, DiagnoseError> {
     let mut keys: Vec<(bool, f64)> = Vec::new();
     let mut rec_key = Vec::new();
     if !cfg.branches.is_empty() && cfg.branches.len() != recordings.len() {
