@@ -177,7 +177,7 @@ pub fn also_consistent(ranked: &[CandidateResult]) -> Vec<AlsoConsistent> {
 }
 
 /// A candidate as consistent with the data as the named one (see
-/// [`Diagnosis::also_consistent_with`]).
+/// [`crate::Diagnosis::also_consistent_with`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AlsoConsistent {
     /// The candidate.

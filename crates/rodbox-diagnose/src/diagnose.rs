@@ -1,6 +1,6 @@
 //! The direct shear diagnosis, stage by stage: read the recordings' features, measure the
-//! simulation's own scatter and calibrate the base model ([`crate::calibrate`]), fit each
-//! candidate ([`crate::fit`]), judge them on the held-out curve ([`crate::accept`]), check the
+//! simulation's own scatter and calibrate the base model (module `calibrate`), fit each
+//! candidate (module `fit`), judge them on the held-out curve ([`crate::accept`]), check the
 //! loading rate ([`crate::rate`]) and report residuals, mismatches and rig notes.
 //!
 //! [`diagnose()`] is only the order of the stages; each stage is a function of its own, and the

@@ -60,7 +60,7 @@
 //!
 //! ## Modules, by stage
 //! Lower modules never use higher ones (no module cycles):
-//! * readers: [`recording`], [`wall_recording`]; [`features`] of a curve and their noise;
+//! * readers: [`recording`], [`wall_recording`]; [`mod@features`] of a curve and their noise;
 //! * [`candidate`]: the candidate physics as data (one row per candidate) and [`Params`];
 //! * [`optimise`]: golden section, Nelder–Mead, the μ parabola, profile and realisation intervals;
 //! * [`accept`]: the result types shared by both diagnoses and the held-out rule (BIC, SE);
@@ -68,7 +68,7 @@
 //!   `calibrate` (scatter, base μ), `fit` (each candidate), then [`rate`] and [`diagnose()`], which
 //!   runs them in order;
 //! * the wall test: `wall_model` (its settings and runs), [`wall_fit`], [`wall_diagnose`];
-//! * proofs: [`prove`], [`foreign`].
+//! * proofs: [`mod@prove`], [`foreign`].
 
 pub mod accept;
 mod calibrate;

@@ -56,7 +56,7 @@ pub struct WallDiagnoseConfig {
     #[serde(default = "default_delta_chi2")]
     pub interval_delta_chi2: f64,
     /// The branch of each recording, in order, as declared by the user (`--branch`); empty: each
-    /// is inferred ([`infer_branch`]).
+    /// is inferred ([`crate::wall_diagnose::infer_branch`]).
     #[serde(default)]
     pub branches: Vec<WallBranch>,
     /// Averaging window of every record (mm of wall displacement; `--window-mm`); None: each
