@@ -23,7 +23,7 @@
 
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError};
 use pyo3::prelude::*;
-use rodbox_scenarios::{Outcome, RunControl, Scenario, ScenarioError, ScenarioResult, ScenarioSpec};
+use rodbox_scenarios::{RunControl, Scenario, ScenarioError, ScenarioResult, ScenarioSpec};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{self, RecvTimeoutError};

@@ -12,6 +12,7 @@
 pub mod plan;
 
 pub use plan::{PaperInputs, PaperPlan, PaperStudy, Role, ShearCase};
+mod assemble;
 pub mod conclusions;
 pub mod figures;
 pub mod markdown;

@@ -247,7 +247,7 @@ pub struct Paper {
     pub wedges: Vec<crate::wedge::Wedge>,
 }
 
-fn shear_row(d: &ShearData) -> Option<ShearRow> {
+pub(crate) fn shear_row(d: &ShearData) -> Option<ShearRow> {
     let r = d.result.as_ref()?;
     let peaks = r
         .tests
@@ -283,7 +283,7 @@ fn fmt_fit(r: &ShearRow) -> String {
     }
 }
 
-fn shear_verdict(rows: &[ShearRow]) -> ShearVerdict {
+pub(crate) fn shear_verdict(rows: &[ShearRow]) -> ShearVerdict {
     let lammps_max = rows
         .iter()
         .flat_map(|r| r.peaks.iter().filter_map(|p| p.lammps_difference_pct))
@@ -310,7 +310,7 @@ fn shear_verdict(rows: &[ShearRow]) -> ShearVerdict {
     }
 }
 
-fn element_test(b: &BiaxialResult) -> ElementTest {
+pub(crate) fn element_test(b: &BiaxialResult) -> ElementTest {
     ElementTest {
         particles: b.particles,
         phi_peak_deg: b.phi_peak_deg,
@@ -337,7 +337,7 @@ fn change_pct(base: Option<Real>, v: Option<Real>) -> Option<Real> {
     }
 }
 
-fn sensitivity_rows(variant: &StudyData, base: &StudyData) -> Vec<SensitivityRow> {
+pub(crate) fn sensitivity_rows(variant: &StudyData, base: &StudyData) -> Vec<SensitivityRow> {
     let protocol = if variant.role == Role::PaperSpeed { "paper speed" } else { "PFC damping" };
     let mut out = Vec::new();
     for (run, res) in variant.runs.iter().zip(&variant.results) {
@@ -367,7 +367,7 @@ fn sensitivity_rows(variant: &StudyData, base: &StudyData) -> Vec<SensitivityRow
     out
 }
 
-fn summary(d: &StudyData) -> StudySummary {
+pub(crate) fn summary(d: &StudyData) -> StudySummary {
     StudySummary {
         role: d.role,
         name: d.spec.name.clone(),
@@ -375,38 +375,5 @@ fn summary(d: &StudyData) -> StudySummary {
         finished: d.output.finished,
         means: d.output.rows.iter().filter(|r| r.kind == "mean").cloned().collect(),
         conclusions: d.output.conclusions.clone(),
-    }
-}
-
-impl Paper {
-    /// The paper's tables and verdicts from its data.
-    pub fn from_data(d: &PaperData) -> Paper {
-        let shear: Vec<ShearRow> = d.shear.iter().filter_map(shear_row).collect();
-        let mut sensitivity = Vec::new();
-        if let Some(base) = d.study(Role::Packing) {
-            for role in [Role::PaperSpeed, Role::PfcDamping] {
-                if let Some(v) = d.study(role) {
-                    sensitivity.extend(sensitivity_rows(v, base));
-                }
-            }
-        }
-        let element = d.biaxial.as_ref().map(element_test);
-        let phi_el = element.as_ref().map(|e| e.phi_peak_deg);
-        let wedges = d.wedges.iter().map(|w| crate::wedge::detect(w, PAPER_PHI_DEG, phi_el)).collect();
-        let complete = d.studies.iter().all(|s| s.output.finished == s.output.planned)
-            && d.shear.iter().all(|s| s.result.as_ref().is_some_and(|r| !r.partial))
-            && d.biaxial.is_some()
-            && (d.plan.wedge.is_none() || d.wedges.len() == 2);
-        Paper {
-            quick: d.plan.quick,
-            complete,
-            shear_verdict: shear_verdict(&shear),
-            shear,
-            conclusions: crate::conclusions::five(d, element.as_ref()),
-            element_test: element,
-            studies: d.studies.iter().map(summary).collect(),
-            sensitivity,
-            wedges,
-        }
     }
 }
