@@ -71,9 +71,11 @@ pub fn diagnose(a: DiagnoseArgs) -> Result<()> {
             prepare_out(&a.out)?;
             wall(ws, a)
         }
-        ScenarioSpec::Biaxial(_) => anyhow::bail!(
-            "{}: diagnose needs a direct_shear or retaining_wall scenario (not biaxial)",
-            a.scenario.display()
+        // The diagnosis knows the two tests the paper records; any other scenario is refused by name.
+        other => anyhow::bail!(
+            "{}: diagnose needs a direct_shear or retaining_wall scenario (not {})",
+            a.scenario.display(),
+            other.name()
         ),
     }
 }
