@@ -470,7 +470,7 @@ impl LinearKernel {
 /// The normal slot folded into constants.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum NormalLaw {
-    /// `Fn = kn·Un`, kn in [`ContactLaw::kn`].
+    /// `Fn = kn·Un`, kn in [`LinearKernel::kn`].
     Linear,
     /// The Hertz-type spring.
     Hertz(HertzLaw),
@@ -529,27 +529,11 @@ impl HertzLaw {
 /// Coulomb spring, rolling resistance and cohesion.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactLaw {
-    /// Normal stiffness (N/m): the linear spring's, or the Hertz law's secant at its reference
-    /// overlap.
-    pub kn: Real,
-    /// Shear stiffness (N/m), at the reference overlap for a Mindlin-scaled Hertz law.
-    pub ks: Real,
-    /// Friction coefficient.
-    pub mu: Real,
-    /// Normal dashpot `c_n = an·sqrt(m_eff) + bn·m_eff`: the critical-ratio part.
-    pub an: Real,
-    /// Normal dashpot: the mass-velocity part.
-    pub bn: Real,
-    /// Tangential dashpot `c_t = at·sqrt(m_eff) + bt·m_eff`: the critical-ratio part.
-    pub at: Real,
-    /// Tangential dashpot: the mass-velocity part.
-    pub bt: Real,
-    /// 1 when the Coulomb cap includes the dashpot, else 0.
-    pub cap_total: Real,
+    /// The linear spring's constants (the Hertz law's secant kn at its reference overlap), the
+    /// dashpots, the Coulomb spring and cap, and cohesion: what the vectorised kernel computes.
+    pub linear: LinearKernel,
     /// Rolling-resistance coefficient (0 = off).
     pub mu_r: Real,
-    /// Cohesive pull-off force (N, 0 = off).
-    pub f0: Real,
     /// The normal spring.
     pub normal: NormalLaw,
 }
@@ -576,7 +560,8 @@ impl ContactLaw {
             CoulombCap::Total => 1.0,
             CoulombCap::Elastic => 0.0,
         };
-        Self { kn, ks, mu, an, bn, at, bt, cap_total, mu_r, f0, normal: spec.normal.law() }
+        let linear = LinearKernel { kn, ks, mu, an, bn, at, bt, cap_total, f0 };
+        Self { linear, mu_r, normal: spec.normal.law() }
     }
 
     /// The Hertz spring, when the normal slot is one.
@@ -599,17 +584,7 @@ impl ContactModel for ContactLaw {
             NormalLaw::Linear => true,
             NormalLaw::Hertz(_) => false,
         };
-        (linear && !self.has_rolling()).then_some(LinearKernel {
-            kn: self.kn,
-            ks: self.ks,
-            mu: self.mu,
-            an: self.an,
-            bn: self.bn,
-            at: self.at,
-            bt: self.bt,
-            cap_total: self.cap_total,
-            f0: self.f0,
-        })
+        (linear && !self.has_rolling()).then_some(self.linear)
     }
 
     #[inline(always)]
@@ -619,26 +594,26 @@ impl ContactModel for ContactLaw {
             return ContactOutput::default();
         }
         let sq = c.m_eff.sqrt();
-        let mut cn = self.an * sq + self.bn * c.m_eff;
-        let mut ct = self.at * sq + self.bt * c.m_eff;
+        let mut cn = self.linear.an * sq + self.linear.bn * c.m_eff;
+        let mut ct = self.linear.at * sq + self.linear.bt * c.m_eff;
         let (fe, s) = match self.normal {
             NormalLaw::Hertz(hz) => {
                 // Hertz: critical-ratio dashpots follow the local tangent stiffnesses.
                 let (fe, kt, s) = hz.at(c.overlap);
-                cn = self.an * sq * (kt / self.kn).sqrt() + self.bn * c.m_eff;
-                ct = self.at * sq * s.sqrt() + self.bt * c.m_eff;
+                cn = self.linear.an * sq * (kt / self.linear.kn).sqrt() + self.linear.bn * c.m_eff;
+                ct = self.linear.at * sq * s.sqrt() + self.linear.bt * c.m_eff;
                 (fe, s)
             }
-            NormalLaw::Linear => (self.kn * c.overlap, 1.0),
+            NormalLaw::Linear => (self.linear.kn * c.overlap, 1.0),
         };
         let fd = -cn * c.vn;
-        let fnorm = fe + fd - self.f0;
+        let fnorm = fe + fd - self.linear.f0;
         // Coulomb limit: on the elastic force (PFC) or the total compressive force (LAMMPS);
         // cohesion adds its pull-off force to the limit.
-        let cap = self.mu * ((fe + self.cap_total * fd).abs() + self.f0);
+        let cap = self.linear.mu * ((fe + self.linear.cap_total * fd).abs() + self.linear.f0);
         // h.fs is the spring force at the reference stiffness ks; the force is s·h.fs (s = 1 for
         // the linear law, so these products are exact there).
-        let mut fs = h.fs - self.ks * c.vt * dt;
+        let mut fs = h.fs - self.linear.ks * c.vt * dt;
         let mut ft = s * fs - ct * c.vt;
         if ft.abs() > cap {
             ft = cap.copysign(ft);
@@ -648,7 +623,7 @@ impl ContactModel for ContactLaw {
         // Rolling resistance: k_r = ks_eff·R̄², |M| <= μ_r·R̄·Fn_elastic.
         let mut mroll = 0.0;
         if self.mu_r > 0.0 {
-            let kr = s * self.ks * c.r_eff * c.r_eff;
+            let kr = s * self.linear.ks * c.r_eff * c.r_eff;
             let mcap = self.mu_r * c.r_eff * fe;
             let mut m = h.mr - kr * c.w_rel * dt;
             if m.abs() > mcap {
@@ -668,9 +643,9 @@ impl ContactModel for ContactLaw {
             // ∫ Fn dUn of the Hertz law (and its linear continuation), plus ½·ks_eff·ξ².
             NormalLaw::Hertz(hz) => {
                 let (_, _, s) = hz.at(overlap);
-                hz.normal_energy(overlap) + 0.5 * s * h.fs * h.fs / self.ks
+                hz.normal_energy(overlap) + 0.5 * s * h.fs * h.fs / self.linear.ks
             }
-            NormalLaw::Linear => 0.5 * self.kn * overlap * overlap + 0.5 * h.fs * h.fs / self.ks,
+            NormalLaw::Linear => 0.5 * self.linear.kn * overlap * overlap + 0.5 * h.fs * h.fs / self.linear.ks,
         }
     }
 
@@ -678,15 +653,15 @@ impl ContactModel for ContactLaw {
     fn normal_stiffness(&self) -> Real {
         match self.normal {
             NormalLaw::Hertz(hz) => hz.stiffness_bound(),
-            NormalLaw::Linear => self.kn,
+            NormalLaw::Linear => self.linear.kn,
         }
     }
 
     /// The largest tangential stiffness at any overlap: ks, or `ks·sqrt(U_max/U_ref)` (Mindlin).
     fn shear_stiffness(&self) -> Real {
         match self.normal {
-            NormalLaw::Hertz(hz) if hz.mindlin => self.ks * hz.shear_scale_bound(),
-            NormalLaw::Hertz(_) | NormalLaw::Linear => self.ks,
+            NormalLaw::Hertz(hz) if hz.mindlin => self.linear.ks * hz.shear_scale_bound(),
+            NormalLaw::Hertz(_) | NormalLaw::Linear => self.linear.ks,
         }
     }
 }
@@ -856,7 +831,7 @@ mod tests {
                 let du = u * 1e-6;
                 let k = (m.hertz().expect("a Hertz law").at(u + du).0 - m.hertz().expect("a Hertz law").at(u).0) / du;
                 assert!(k <= kn_max * (1.0 + 1e-5), "tangent {k:.4e} > bound {kn_max:.4e} at {u:.2e}");
-                assert!(m.ks * m.hertz().expect("a Hertz law").at(u).2 <= ks_max * (1.0 + 1e-12));
+                assert!(m.linear.ks * m.hertz().expect("a Hertz law").at(u).2 <= ks_max * (1.0 + 1e-12));
                 u *= 1.05;
             }
         }
