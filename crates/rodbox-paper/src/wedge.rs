@@ -334,6 +334,11 @@ mod tests {
     /// A jittered lattice whose rods inside a wedge of inclination `deg` moved with the wall by
     /// `u` (plus 10 % noise) and the others not at all.
     fn synthetic(active: bool, deg: Real) -> WedgeInput {
+        synthetic_from(active, deg, 0.0)
+    }
+
+    /// The same with the planted plane meeting the base `base` (m) away from the wall's toe.
+    fn synthetic_from(active: bool, deg: Real, base: Real) -> WedgeInput {
         let (d, cols, rows) = (0.006, 100, 20);
         let mut rest = Rods::default();
         let mut peak = Rods::default();
@@ -353,7 +358,7 @@ mod tests {
                 if x > width {
                     continue;
                 }
-                let inside = y > (width - x) * deg.to_radians().tan();
+                let inside = y > (width - base - x) * deg.to_radians().tan();
                 rest.x.push(x);
                 rest.y.push(y);
                 rest.r.push(0.5 * d);
@@ -424,8 +429,11 @@ mod tests {
 
     #[test]
     fn the_picture_has_every_rod_and_the_surfaces() {
-        let s = synthetic(false, 22.05);
+        // planted away from the toe, so a surface drawn from the toe would miss the crossings
+        let s = synthetic_from(false, 22.05, 0.1);
         let w = detect(&s, 45.9, None);
+        let base = w.base_distance_ratio.expect("a band") * s.height_m;
+        assert!((base - 0.1).abs() < 0.03, "planted 0.1 m from the toe, found {base:.3} m");
         let svg = picture_svg(&s, &w);
         assert_eq!(svg.matches("<circle").count(), s.peak.x.len() + w.crossings.len());
         assert!(svg.contains("stroke-dasharray") && svg.contains("#D55E00"));
