@@ -230,3 +230,39 @@ fn settled_bed_matches_lammps() {
     assert!(a < 1e-3 * ke[impact] && b < 1e-3 * lke[impact].1, "no decay: {a:e}, {b:e}");
     assert!(a / b < 5.0 && b / a < 5.0, "KE at step 20000: rodbox {a:e} vs lammps {b:e}");
 }
+
+/// `wall.in` (the LAMMPS retaining-wall test, shortened: records every 700 steps, so 7 000 drag
+/// steps, 5 600 free and a 1 400-step average at rest; its records average every 100 steps, so
+/// NREC must be a multiple of 100) against `benches/peer/wall-active.json`
+/// with the same protocol: the backfill's weight, height and K0 at rest. The full-length case
+/// and its timing are `benches/peer/wall.py`.
+#[test]
+fn wall_at_rest_matches_lammps() {
+    if !have_lmp() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("rodbox-peer-wall-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.display().to_string();
+    lmp("wall.in", &[("MODE", "active".into()), ("OUT", out), ("NREC", "700".into()), ("NRECS", "1".into())]);
+    let rest = std::fs::read_to_string(dir.join("rest_active.csv")).unwrap();
+    let v: Vec<f64> = rest.lines().nth(1).unwrap().split(',').map(|t| t.parse().unwrap()).collect();
+    let (f_h, weight, height) = (v[0], v[3], v[5]);
+    let k0_lammps = 2.0 * f_h * 0.6 / (weight * height);
+    let text = std::fs::read_to_string(format!("{ROOT}/benches/peer/wall-active.json")).unwrap();
+    let mut spec = match serde_json::from_str::<rodbox_scenarios::ScenarioSpec>(&text).unwrap() {
+        rodbox_scenarios::ScenarioSpec::RetainingWall(s) => s,
+        other => panic!("wall-active.json is not a wall test: {other:?}"),
+    };
+    spec.mode = rodbox_scenarios::wall::WallMode::AtRest;
+    spec.settle =
+        rodbox_scenarios::wall::SettleProtocol::FixedSteps { drag_n_s_per_m: 10.0, drag_steps: 7000, free_steps: 5600 };
+    spec.rest_window_steps = 1400;
+    let r = rodbox_scenarios::wall::run(&spec, &rodbox_scenarios::RunControl::default()).unwrap();
+    let our_weight = r.unit_weight_n_per_m3 * r.width_m * r.height_m * spec.model.material.thickness;
+    rel_ok("wall weight (N)", &[our_weight], &[weight], weight, 1e-6);
+    rel_ok("wall height (m)", &[r.height_m], &[height], height, 1e-6);
+    // measured: 4e-8 at full length (benches/peer/wall.py); chaos would show as far more
+    rel_ok("wall K0", &[r.k0], &[k0_lammps], k0_lammps, 1e-4);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -76,6 +76,53 @@ fn default_porosity() -> Real {
     0.207
 }
 
+/// How the backfill comes to rest before the wall moves.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SettleProtocol {
+    /// A drag phase (the first fifth of `settle_max_time_s`, at least 0.03 s, with a global
+    /// viscous drag of time constant 10 ms), then the model's own damping until the
+    /// unbalanced-force ratio is below `settle_unbalanced_ratio` or `settle_max_time_s` has passed.
+    #[default]
+    UnbalancedRatio,
+    /// A fixed protocol, as a script-driven code settles: `drag_steps` steps with a global viscous
+    /// drag `drag_n_s_per_m` on every rod (LAMMPS `fix viscous`), then `free_steps` steps with
+    /// the model's own damping. Nothing is judged on the way; the unbalanced-force ratio reached
+    /// is reported. `../shared/peers/lammps/wall.in` is 13 000 drag steps at 10 N·s/m, then
+    /// 10 400 free steps before its 2 600-step average at rest (`rest_window_steps`).
+    FixedSteps {
+        /// Global viscous drag per rod during the drag phase (N·s/m).
+        drag_n_s_per_m: Real,
+        /// Steps with the drag.
+        drag_steps: u64,
+        /// Steps after the drag, before the average at rest.
+        free_steps: u64,
+    },
+}
+
+impl SettleProtocol {
+    /// True for the default protocol (left out of a spec's JSON).
+    pub fn is_default(&self) -> bool {
+        *self == SettleProtocol::UnbalancedRatio
+    }
+
+    fn validate(&self) -> Result<(), ScenarioError> {
+        if let SettleProtocol::FixedSteps { drag_n_s_per_m, drag_steps, free_steps } = *self {
+            check_range("settle.drag_n_s_per_m", drag_n_s_per_m, 0.0, 1e9, "N s/m")?;
+            let steps = drag_steps.saturating_add(free_steps);
+            check_range("settle.drag_steps + settle.free_steps", steps as Real, 1.0, 1e9, "steps")?;
+        }
+        Ok(())
+    }
+}
+
+fn default_rest_window() -> u64 {
+    500
+}
+fn is_default_rest_window(n: &u64) -> bool {
+    *n == default_rest_window()
+}
+
 /// Which branches to run after settling.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -180,6 +227,15 @@ pub struct WallTestSpec {
     /// Settling time limit (s of simulated time).
     #[serde(default = "default_settle_time")]
     pub settle_max_time_s: Real,
+    /// How the backfill is brought to rest: by default until the unbalanced-force ratio is below
+    /// `settle_unbalanced_ratio`; `fixed_steps` replays a script's fixed protocol (a peer code's
+    /// input file) step for step. Left out of the JSON when it is the default, so existing
+    /// specs keep their text (and a study run its key).
+    #[serde(default, skip_serializing_if = "SettleProtocol::is_default")]
+    pub settle: SettleProtocol,
+    /// Time steps over which the wall force at rest is averaged for K0, default 500.
+    #[serde(default = "default_rest_window", skip_serializing_if = "is_default_rest_window")]
+    pub rest_window_steps: u64,
     /// Number of K_h samples per branch.
     #[serde(default = "default_samples")]
     pub samples: usize,
@@ -253,6 +309,8 @@ impl Default for WallTestSpec {
             profile_bins: default_profile_bins(),
             settle_unbalanced_ratio: default_settle_ratio(),
             settle_max_time_s: default_settle_time(),
+            settle: SettleProtocol::default(),
+            rest_window_steps: default_rest_window(),
             samples: default_samples(),
             theory: TheorySpec::default(),
         }
@@ -294,6 +352,8 @@ impl WallTestSpec {
         check_range("settle_unbalanced_ratio", self.settle_unbalanced_ratio, 1e-8, 1.0, "")?;
         check_positive("settle_max_time_s", self.settle_max_time_s, "s")?;
         crate::limits::check_duration("settle_max_time_s", "settle_max_time_s", self.settle_max_time_s)?;
+        self.settle.validate()?;
+        check_range("rest_window_steps", self.rest_window_steps as Real, 1.0, 1e7, "steps")?;
         let h = self.layers as Real * self.diameter;
         for (name, ratio, speed) in [
             ("active", self.active_max_ratio, self.active_speed_m_per_s),
@@ -741,9 +801,34 @@ fn build_world(spec: &WallTestSpec) -> Result<(Simulation, Real, Real, String), 
     Ok((w, width, packing_porosity, packing_def))
 }
 
-/// Settles under gravity until the unbalanced-force ratio is small: (settled, cancelled).
+/// Settles under gravity by `spec.settle`: (settled, cancelled). A fixed protocol counts as
+/// settled when it has run its steps.
 fn settle(w: &mut Simulation, spec: &WallTestSpec, ctl: &RunControl) -> Result<(bool, bool), ScenarioError> {
     ctl.report(0.02, "settling");
+    match spec.settle {
+        SettleProtocol::UnbalancedRatio => settle_to_ratio(w, spec, ctl),
+        SettleProtocol::FixedSteps { drag_n_s_per_m, drag_steps, free_steps } => {
+            let total = (drag_steps + free_steps).max(1) as Real;
+            for (drag, steps) in [(drag_n_s_per_m, drag_steps), (spec.model.viscous_drag, free_steps)] {
+                w.set_viscous_drag(drag);
+                let mut left = steps;
+                while left > 0 {
+                    let n = left.min(2000);
+                    w.run(n)?;
+                    left -= n;
+                    ctl.report(0.02 + 0.13 * w.steps as Real / total, "settling");
+                    if ctl.cancelled() {
+                        return Ok((false, true));
+                    }
+                }
+            }
+            Ok((true, false))
+        }
+    }
+}
+
+/// Settles under gravity until the unbalanced-force ratio is small: (settled, cancelled).
+fn settle_to_ratio(w: &mut Simulation, spec: &WallTestSpec, ctl: &RunControl) -> Result<(bool, bool), ScenarioError> {
     let max_steps = (spec.settle_max_time_s / w.dt) as u64;
     let chunk = 2000;
     // the first fifth of settling (at least 0.03 s) runs with a global viscous drag of time
@@ -786,7 +871,7 @@ fn at_rest(
     let th = w.spec.material.thickness;
     let wall = w.wall_index(RIGHT).expect("retaining wall");
     let mut f0 = 0.0;
-    let nwin = 500;
+    let nwin = spec.rest_window_steps;
     for _ in 0..nwin {
         w.step()?;
         f0 += w.walls[wall].force.x;
