@@ -58,7 +58,7 @@
 //! The inertial number uses the axial strain rate, the rod diameter and the confining stress σ3
 //! (the smallest stress of the test, so the largest I).
 
-use crate::common::{mean, Curve, QuasiStatic, RunControl, ScenarioError};
+use crate::common::{count_in, mean, Curve, QuasiStatic, RunControl, ScenarioError};
 use crate::scenario::Scenario;
 use crate::wall::{self, BackfillPacking, WallTestSpec};
 use rand::SeedableRng;
@@ -189,13 +189,6 @@ impl Default for BiaxialSpec {
             samples: default_samples(),
         }
     }
-}
-
-fn count_in(field: &str, v: usize, lo: usize, hi: usize) -> Result<(), InputError> {
-    if v < lo || v > hi {
-        return Err(InputError::OutOfRange { field: field.into(), value: v as Real, allowed: format!("[{lo}, {hi}]") });
-    }
-    Ok(())
 }
 
 impl BiaxialSpec {

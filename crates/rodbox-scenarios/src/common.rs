@@ -140,6 +140,14 @@ pub fn mean(v: &[Real]) -> Real {
 
 /// Refuses an empty, oversized or non-finite list of given disks (radius > 0, finite position),
 /// naming `field[k]`.
+/// A count (rods per side, layers) inside `[lo, hi]`, naming the field otherwise.
+pub(crate) fn count_in(field: &str, v: usize, lo: usize, hi: usize) -> Result<(), InputError> {
+    if v < lo || v > hi {
+        return Err(InputError::OutOfRange { field: field.into(), value: v as Real, allowed: format!("[{lo}, {hi}]") });
+    }
+    Ok(())
+}
+
 pub(crate) fn check_disks(field: &str, d: &[Disk]) -> Result<(), ScenarioError> {
     if d.is_empty() {
         return Err(InputError::Invalid { field: field.into(), message: "no disks".into() }.into());

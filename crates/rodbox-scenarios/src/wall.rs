@@ -322,22 +322,8 @@ impl WallTestSpec {
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.model.validate()?;
         check_positive("diameter", self.diameter, "m")?;
-        if self.columns < 2 || self.columns > 100_000 {
-            return Err(InputError::OutOfRange {
-                field: "columns".into(),
-                value: self.columns as Real,
-                allowed: "[2, 100000]".into(),
-            }
-            .into());
-        }
-        if self.layers < 2 || self.layers > 100_000 {
-            return Err(InputError::OutOfRange {
-                field: "layers".into(),
-                value: self.layers as Real,
-                allowed: "[2, 100000]".into(),
-            }
-            .into());
-        }
+        crate::common::count_in("columns", self.columns, 2, 100_000)?;
+        crate::common::count_in("layers", self.layers, 2, 100_000)?;
         crate::limits::check_rods(&[("columns", self.columns), ("layers", self.layers)])?;
         check_positive("active_speed_m_per_s", self.active_speed_m_per_s, "m/s")?;
         check_positive("passive_speed_m_per_s", self.passive_speed_m_per_s, "m/s")?;
