@@ -248,3 +248,29 @@ fn deposited_backfill_settles_reproducibly() {
     assert!(a.height_m > 4.0 * s.diameter && a.height_m < 8.0 * s.diameter, "H = {}", a.height_m);
     assert!(a.k0 > 0.0);
 }
+
+/// The fixed settling protocol runs exactly its steps before the window at rest, the default
+/// protocol and window stay out of the JSON (so older specs and study run keys keep their text),
+/// and an empty protocol is refused by name.
+#[test]
+fn fixed_settling_runs_its_steps_and_defaults_stay_out_of_the_json() {
+    let text = serde_json::to_string(&WallTestSpec::default()).unwrap();
+    assert!(!text.contains("settle\"") && !text.contains("rest_window_steps"), "{text}");
+    let mut s = small(1);
+    s.mode = wall::WallMode::AtRest;
+    s.settle = wall::SettleProtocol::FixedSteps { drag_n_s_per_m: 0.5, drag_steps: 3000, free_steps: 1000 };
+    s.rest_window_steps = 200;
+    let dt = 2e-6;
+    s.model.dt = Some(dt);
+    let r = wall::run(&s, &RunControl::default()).unwrap();
+    // settle_time_s is the time when settling ended: exactly 4000 steps
+    assert!((r.settle_time_s - 4000.0 * dt).abs() < 1e-12, "{}", r.settle_time_s);
+    assert!(r.notes.is_empty(), "{:?}", r.notes);
+    let back: WallTestSpec = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+    assert_eq!(back, s);
+    s.settle = wall::SettleProtocol::FixedSteps { drag_n_s_per_m: 0.5, drag_steps: 0, free_steps: 0 };
+    let e = s.validate().unwrap_err().to_string();
+    assert!(e.contains("settle.drag_steps + settle.free_steps"), "{e}");
+    s.settle = wall::SettleProtocol::FixedSteps { drag_n_s_per_m: -1.0, drag_steps: 10, free_steps: 0 };
+    assert!(s.validate().unwrap_err().to_string().contains("settle.drag_n_s_per_m"));
+}
