@@ -20,7 +20,7 @@
 
 use crate::study_run;
 use anyhow::{bail, Context, Result};
-use rodbox_study::{RunSpec, StudySpec};
+use rodbox_study::{RunSpec, Studied, StudyReport, StudySpec};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
@@ -140,7 +140,7 @@ fn header(name: &str, output: &Path, a: &SlurmArgs, cpus: usize, time: Option<&s
 }
 
 /// The array job script: task `i` runs line `i + 1` of plan.jsonl.
-fn array_script(study: &StudySpec, l: &Layout, exe: &Path, a: &SlurmArgs) -> String {
+fn array_script<S: Studied>(study: &StudySpec<S>, l: &Layout, exe: &Path, a: &SlurmArgs) -> String {
     let mut s = header(
         &format!("rodbox-{}", study.name),
         &l.logs().join("run-%A_%a.out"),
@@ -179,7 +179,7 @@ echo "rodbox: run $SLURM_ARRAY_TASK_ID finished $(date -Is)"
 }
 
 /// The aggregate job script.
-fn aggregate_script(study: &StudySpec, l: &Layout, exe: &Path, a: &SlurmArgs) -> String {
+fn aggregate_script<S: Studied>(study: &StudySpec<S>, l: &Layout, exe: &Path, a: &SlurmArgs) -> String {
     // aggregation takes seconds: ask for little, so that it starts at once
     let time = a.time.as_ref().map(|_| "0:15:00");
     let mut s =
@@ -289,11 +289,12 @@ fn absolute(p: &Path) -> Result<PathBuf> {
 
 /// `rodbox study submit STUDY --slurm …`: writes the study folder and submits the array and
 /// aggregate jobs (or, with `--dry-run`, prints what it would submit).
-pub fn submit(study: &StudySpec, out: &Path, a: &SlurmArgs) -> Result<()> {
+pub fn submit<S: Studied>(study: &StudySpec<S>, out: &Path, a: &SlurmArgs) -> Result<()> {
     check_args(a)?;
     let runs = rodbox_study::plan(study)?;
     let l = open_folder(study, out)?;
-    let finished: Vec<bool> = runs.iter().map(|r| study_run::read_result(&l.dir, &r.key).is_some()).collect();
+    let finished: Vec<bool> =
+        runs.iter().map(|r| study_run::read_result::<S::Outcome>(&l.dir, &r.key).is_some()).collect();
     let n_done = finished.iter().filter(|&&f| f).count();
     let subs = read_submissions(&l);
     let q = queued(&subs)
@@ -336,7 +337,7 @@ pub fn submit(study: &StudySpec, out: &Path, a: &SlurmArgs) -> Result<()> {
             return Ok(());
         }
         let o = study_run::write_aggregate(study, &runs, &l.dir)?;
-        println!("nothing to submit: aggregated {} of {} runs into {}", o.finished, o.planned, l.dir.display());
+        println!("nothing to submit: aggregated {} of {} runs into {}", o.finished(), o.planned(), l.dir.display());
         return Ok(());
     }
     if todo.is_empty() && !stale_aggregates.is_empty() {
@@ -371,7 +372,7 @@ fn check_args(a: &SlurmArgs) -> Result<()> {
 
 /// The study folder (created, absolute), refused when its path has spaces or it holds another
 /// study.
-fn open_folder(study: &StudySpec, out: &Path) -> Result<Layout> {
+fn open_folder<S: Studied>(study: &StudySpec<S>, out: &Path) -> Result<Layout> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let dir = absolute(out)?;
     let dir = dir.canonicalize().unwrap_or(dir);
@@ -381,7 +382,7 @@ fn open_folder(study: &StudySpec, out: &Path) -> Result<Layout> {
     let l = Layout { dir };
     // the folder may hold only this study
     if let Ok(text) = std::fs::read_to_string(l.spec()) {
-        let old: StudySpec = serde_json::from_str(&text)
+        let old: StudySpec<S> = serde_json::from_str(&text)
             .with_context(|| format!("{} is not a study spec; use another --out", l.spec().display()))?;
         if &old != study {
             bail!(
@@ -395,10 +396,10 @@ fn open_folder(study: &StudySpec, out: &Path) -> Result<Layout> {
 }
 
 /// Writes the study spec, the plan and the two job scripts into the folder; returns the scripts.
-fn write_study_files(
-    study: &StudySpec,
+fn write_study_files<S: Studied>(
+    study: &StudySpec<S>,
     l: &Layout,
-    runs: &[rodbox_study::RunSpec],
+    runs: &[RunSpec<S>],
     exe: &Path,
     a: &SlurmArgs,
 ) -> Result<(String, String)> {
@@ -552,12 +553,31 @@ fn accounting(subs: &[Submission]) -> BTreeMap<String, String> {
         .collect()
 }
 
-fn describe(r: &RunSpec) -> String {
+fn describe<S: Studied>(r: &RunSpec<S>) -> String {
     if r.packing == "ordered" {
         format!("{} = {} ordered", r.parameter.label(), r.value)
     } else {
         format!("{} = {} random seed {}", r.parameter.label(), r.value, r.seed)
     }
+}
+
+/// A planned run as the status tells it.
+struct Planned {
+    key: String,
+    describe: String,
+    finished: bool,
+}
+
+/// The runs of a study and whether each has a result in `dir`.
+fn planned<S: Studied>(study: &StudySpec<S>, dir: &Path) -> Result<Vec<Planned>> {
+    Ok(rodbox_study::plan(study)?
+        .iter()
+        .map(|r| Planned {
+            key: r.key.clone(),
+            describe: describe(r),
+            finished: study_run::read_result::<S::Outcome>(dir, &r.key).is_some(),
+        })
+        .collect())
 }
 
 /// The state of a study folder, as `rodbox study status DIR` prints it.
@@ -581,8 +601,8 @@ pub fn status(dir: &Path) -> Result<Status> {
     let l = Layout { dir: dir.to_path_buf() };
     let text = std::fs::read_to_string(l.spec())
         .with_context(|| format!("{} has no study.spec.json (not a study folder)", dir.display()))?;
-    let study: StudySpec = serde_json::from_str(&text).with_context(|| format!("in {}", l.spec().display()))?;
-    let runs = rodbox_study::plan(&study)?;
+    let study = rodbox_study::AnyStudy::from_json_str(&text).with_context(|| format!("in {}", l.spec().display()))?;
+    let runs: Vec<Planned> = rodbox_study::with_study!(&study, s => planned(s, dir))?;
     let subs = read_submissions(&l);
     let (q, queue_error) = match queued(&subs) {
         Ok(q) => (q, None),
@@ -592,7 +612,7 @@ pub fn status(dir: &Path) -> Result<Status> {
     let acct = accounting(&subs);
     let mut st = Status { planned: runs.len(), ..Default::default() };
     for (i, r) in runs.iter().enumerate() {
-        if study_run::read_result(dir, &r.key).is_some() {
+        if r.finished {
             st.finished.push(i);
         } else if active.contains(&i) {
             st.active.push(i);
@@ -614,7 +634,7 @@ pub fn status(dir: &Path) -> Result<Status> {
     let _ = writeln!(
         t,
         "study {} in {}: {} of {} runs finished, {} queued or running, {} missing",
-        study.name,
+        study.name(),
         dir.display(),
         st.finished.len(),
         st.planned,
@@ -655,7 +675,7 @@ pub fn status(dir: &Path) -> Result<Status> {
     if !st.missing.is_empty() {
         let _ = writeln!(t, "missing:");
         for (i, why) in &st.missing {
-            let _ = writeln!(t, "  [{i}] {} (key {}): {why}", describe(&runs[*i]), runs[*i].key);
+            let _ = writeln!(t, "  [{i}] {} (key {}): {why}", runs[*i].describe, runs[*i].key);
         }
         let _ = writeln!(
             t,

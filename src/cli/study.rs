@@ -3,6 +3,10 @@
 use super::common::{prepare_out, progress_control};
 use anyhow::{Context, Result};
 use rodbox::study_run;
+use rodbox_scenarios::biaxial::BiaxialSpec;
+use rodbox_scenarios::wall::WallTestSpec;
+use rodbox_scenarios::{Outcome, RunControl};
+use rodbox_study::{with_study, AnyStudy, RunSpec, Studied, StudyReport, StudySpec};
 use std::path::PathBuf;
 
 /// Arguments of `rodbox study`.
@@ -11,7 +15,7 @@ use std::path::PathBuf;
 pub struct StudyArgs {
     #[command(subcommand)]
     action: Option<StudyCmd>,
-    /// A built-in study (friction, stiffness, diameter, packing, all) or a study file.
+    /// A built-in study (friction, stiffness, diameter, packing, biaxial-friction, all) or a study file.
     #[arg(required = true)]
     study: Option<String>,
     #[command(flatten)]
@@ -81,8 +85,8 @@ pub fn run(a: StudyArgs) -> Result<()> {
         Some(StudyCmd::Aggregate { dir }) => aggregate(dir),
         Some(StudyCmd::Submit { study, slurm }) => {
             let s = load(&study, c.quick)?;
-            let out = c.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&s.name));
-            rodbox::slurm::submit(&s, &out, &slurm)
+            let out = c.out.clone().unwrap_or_else(|| PathBuf::from("results").join(s.name()));
+            with_study!(&s, s => rodbox::slurm::submit(s, &out, &slurm))
         }
         Some(StudyCmd::Status { dir }) => {
             print!("{}", rodbox::slurm::status(&dir)?.text);
@@ -92,16 +96,19 @@ pub fn run(a: StudyArgs) -> Result<()> {
     }
 }
 
-fn load(name: &str, quick: bool) -> Result<rodbox_study::StudySpec> {
-    let s = study_run::load(name)?;
+fn load(name: &str, quick: bool) -> Result<AnyStudy> {
+    let s = study_run::load_any(name)?;
     Ok(if quick { s.quick() } else { s })
 }
 
-fn plan(s: &rodbox_study::StudySpec) -> Result<()> {
-    for r in rodbox_study::plan(s)? {
-        println!("{}", serde_json::to_string(&r)?);
+fn plan(s: &AnyStudy) -> Result<()> {
+    fn lines<S: Studied>(s: &StudySpec<S>) -> Result<()> {
+        for r in rodbox_study::plan(s)? {
+            println!("{}", serde_json::to_string(&r)?);
+        }
+        Ok(())
     }
-    Ok(())
+    with_study!(s, s => lines(s))
 }
 
 fn run_one(spec: &str, c: &Common) -> Result<()> {
@@ -110,9 +117,18 @@ fn run_one(spec: &str, c: &Common) -> Result<()> {
     } else {
         std::fs::read_to_string(spec).with_context(|| format!("reading {spec}"))?
     };
-    let run: rodbox_study::RunSpec = serde_json::from_str(rodbox_scenarios::input::strip_bom(text.trim()))
+    let v: serde_json::Value = serde_json::from_str(rodbox_scenarios::input::strip_bom(text.trim()))
         .context("run spec is not a line of `rodbox study plan`")?;
-    run.wall.validate().with_context(|| format!("run {}", run.key))?;
+    if v.get(BiaxialSpec::RUN_FIELD).is_some() {
+        run_one_of::<BiaxialSpec>(v, c)
+    } else {
+        run_one_of::<WallTestSpec>(v, c)
+    }
+}
+
+fn run_one_of<S: Studied>(v: serde_json::Value, c: &Common) -> Result<()> {
+    let run: RunSpec<S> = serde_json::from_value(v).context("run spec is not a line of `rodbox study plan`")?;
+    rodbox_scenarios::Scenario::validate(&run.spec).with_context(|| format!("run {}", run.key))?;
     let dir = c.out.clone().context("--out DIR is required for run-one")?;
     prepare_out(&dir)?;
     let (ctl, pb) = progress_control(c.quiet, &run.key);
@@ -121,24 +137,26 @@ fn run_one(spec: &str, c: &Common) -> Result<()> {
         pb.finish_and_clear();
     }
     println!(
-        "{}{}: K0 {:.3}, K_a {:?}, K_p peak {:?}{}",
-        super::common::partial_mark(r.partial),
+        "{}{}: {}{}",
+        super::common::partial_mark(r.partial()),
         run.key,
-        r.k0,
-        r.ka,
-        r.kp_peak,
-        if r.partial { " (not saved)" } else { "" }
+        S::summary(&r),
+        if r.partial() { " (not saved)" } else { "" }
     );
     Ok(())
 }
 
 fn aggregate(dir: PathBuf) -> Result<()> {
+    fn write<S: Studied>(s: &StudySpec<S>, dir: &std::path::Path) -> Result<(usize, usize)> {
+        let o = study_run::write_aggregate(s, &rodbox_study::plan(s)?, dir)?;
+        Ok((o.finished(), o.planned()))
+    }
     let text = std::fs::read_to_string(dir.join("study.spec.json"))
         .with_context(|| format!("{} has no study.spec.json", dir.display()))?;
-    let study: rodbox_study::StudySpec = serde_json::from_str(&text)?;
-    let runs = rodbox_study::plan(&study)?;
-    let o = study_run::write_aggregate(&study, &runs, &dir)?;
-    println!("aggregated {} of {} runs into {}", o.finished, o.planned, dir.join("study.json").display());
+    let study =
+        AnyStudy::from_json_str(&text).with_context(|| format!("in {}", dir.join("study.spec.json").display()))?;
+    let (finished, planned) = with_study!(&study, s => write(s, &dir))?;
+    println!("aggregated {finished} of {planned} runs into {}", dir.join("study.json").display());
     Ok(())
 }
 
@@ -150,31 +168,40 @@ fn run_named(name: &str, c: &Common) -> Result<()> {
     for n in names {
         let s = load(n, c.quick)?;
         let out = match &c.out {
-            Some(o) if name == "all" => o.join(&s.name),
+            Some(o) if name == "all" => o.join(s.name()),
             Some(o) => o.clone(),
-            None => PathBuf::from("results").join(&s.name),
+            None => PathBuf::from("results").join(s.name()),
         };
         prepare_out(&out)?;
         todo.push((s, out));
     }
     let (ctl, _) = progress_control(true, "");
     for (s, out) in todo {
-        let o = study_run::run_study(&s, &study_run::Options { out: out.clone(), quiet: c.quiet }, &ctl)?;
-        let partial = o.finished < o.planned;
-        if !c.quiet {
-            println!("wrote {} and {}", out.join("study.json").display(), out.join("study.md").display());
-            if partial {
-                println!(
-                    "PARTIAL: {} of {} runs finished; the conclusions below are from those only",
-                    o.finished, o.planned
-                );
-            }
-            for k in &o.conclusions {
-                println!("  {}{} -> {} ({})", if partial { "PARTIAL " } else { "" }, k.claim, k.reproduced, k.evidence);
-            }
-        }
+        let opts = study_run::Options { out: out.clone(), quiet: c.quiet };
+        with_study!(&s, s => run_and_tell(s, &opts, &ctl))?;
         if ctl.cancelled() {
             anyhow::bail!("interrupted: finished runs are kept; run the same command again to resume");
+        }
+    }
+    Ok(())
+}
+
+/// Runs one study and tells what it wrote and concluded.
+fn run_and_tell<S: Studied>(s: &StudySpec<S>, opts: &study_run::Options, ctl: &RunControl) -> Result<()> {
+    let o = study_run::run_study(s, opts, ctl)?;
+    let partial = o.finished() < o.planned();
+    if !opts.quiet {
+        let out = &opts.out;
+        println!("wrote {} and {}", out.join("study.json").display(), out.join("study.md").display());
+        if partial {
+            println!(
+                "PARTIAL: {} of {} runs finished; the conclusions below are from those only",
+                o.finished(),
+                o.planned()
+            );
+        }
+        for k in o.conclusions() {
+            println!("  {}{} -> {} ({})", if partial { "PARTIAL " } else { "" }, k.claim, k.reproduced, k.evidence);
         }
     }
     Ok(())

@@ -232,7 +232,7 @@ impl PaperPlan {
         let wedge = rodbox_study::plan(&packing)
             .ok()
             .and_then(|runs| runs.into_iter().find(|r| r.packing == "random"))
-            .map(|r| r.wall);
+            .map(|r| r.spec);
         PaperPlan { quick, studies, shear: shear_cases(&inputs.shear, quick), biaxial, wedge }
     }
 

@@ -344,7 +344,7 @@ pub(crate) fn sensitivity_rows(variant: &StudyData, base: &StudyData) -> Vec<Sen
         let Some(res) = res else { continue };
         let twin = base.runs.iter().zip(&base.results).find(|(b, _)| b.packing == run.packing && b.seed == run.seed);
         let Some((brun, Some(bres))) = twin else { continue };
-        let (va, vp) = (run.wall.active_max_ratio, run.wall.passive_max_ratio);
+        let (va, vp) = (run.spec.active_max_ratio, run.spec.passive_max_ratio);
         let windows = [[0.5 * va, va], [0.5 * vp, vp]];
         let ka = [window_mean(bres, "active", windows[0]), window_mean(res, "active", windows[0])];
         let kp = [window_mean(bres, "passive", windows[1]), window_mean(res, "passive", windows[1])];
@@ -354,8 +354,8 @@ pub(crate) fn sensitivity_rows(variant: &StudyData, base: &StudyData) -> Vec<Sen
             protocol: protocol.into(),
             packing: run.packing.clone(),
             seed: run.seed,
-            speeds_mm_per_s: [speeds(&brun.wall), speeds(&run.wall)],
-            loading_local_damping: [brun.wall.loading_local_damping, run.wall.loading_local_damping],
+            speeds_mm_per_s: [speeds(&brun.spec), speeds(&run.spec)],
+            loading_local_damping: [brun.spec.loading_local_damping, run.spec.loading_local_damping],
             ka,
             kp,
             windows,

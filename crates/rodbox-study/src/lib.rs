@@ -1,22 +1,35 @@
 //! # rodbox-study
 //!
-//! rodbox's main job: a study file names one parameter and its values; [`plan`] expands it into
-//! independent retaining-wall runs (every value × ordered and random packing × seeds), each keyed
-//! by a hash of its full spec so that a finished run is recognised and never redone;
-//! [`aggregate`] turns the finished runs into one row per run plus mean and 95 % interval rows,
-//! and [`conclusions`] checks the paper's findings against the data (sign of a fitted slope and
-//! whether its 95 % interval excludes zero).
+//! rodbox's main job: a study file names a scenario (the retaining wall unless it says otherwise),
+//! one parameter and its values; [`plan`] expands it into independent runs (every value × ordered
+//! and random packing × seeds), each keyed by a hash of its full spec so that a finished run is
+//! recognised and never redone. For the wall test, [`aggregate`] turns the finished runs into one
+//! row per run plus mean and 95 % interval rows, and [`conclusions`] checks the paper's findings
+//! against the data (sign of a fitted slope and whether its 95 % interval excludes zero); any other
+//! scenario is summarised from its headline numbers by [`numbers`]. What differs per scenario is
+//! the [`Studied`] trait.
 //!
-//! This crate decides *what* to run and *what it means*; running (in parallel, resumably) and
-//! writing files is the binary's job, so the same plan can be spread over a cluster by an existing
-//! scheduler (`rodbox study plan` / `run-one`).
+//! The planning and summarising modules are pure: they decide *what* to run and *what it means*,
+//! so the same plan can be spread over a cluster by an existing scheduler (`rodbox study plan` /
+//! `run-one`). Only [`runner`] touches files: running a plan in parallel and resumably is a
+//! matter of managing one results folder (a lock, one atomic `result.json` per run, the
+//! aggregate), and it lives here so that the command line, the cluster scripts, the paper and
+//! the Python module share it instead of each owning a copy.
 #![warn(missing_docs)]
 
+mod markdown;
+pub mod numbers;
 pub mod plots;
+pub mod runner;
+mod studied;
+
+pub use studied::{Studied, StudyReport};
 
 use rodbox_core::Real;
-use rodbox_scenarios::wall::{BackfillPacking, WallMode, WallTestResult, WallTestSpec};
+use rodbox_scenarios::biaxial::BiaxialSpec;
+use rodbox_scenarios::wall::{BackfillPacking, WallTestResult, WallTestSpec};
 use serde::{Deserialize, Serialize};
+use std::marker::PhantomData;
 
 /// Errors of study handling.
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +43,22 @@ pub enum StudyError {
         /// What is wrong.
         message: String,
     },
+    /// The scenario cannot vary the parameter.
+    #[error("study field `parameter`: `{}` cannot be varied in a `{scenario}` study (allowed: {allowed})", parameter.name())]
+    NotStudied {
+        /// The scenario.
+        scenario: &'static str,
+        /// The parameter asked for.
+        parameter: Parameter,
+        /// The parameters it can vary.
+        allowed: String,
+    },
+    /// The study file names a scenario that cannot be studied.
+    #[error("study field `scenario`: `{0}` cannot be studied (allowed: {allowed})", allowed = STUDIED_SCENARIOS.join(", "))]
+    UnknownScenario(String),
+    /// The study file is not a study of its scenario.
+    #[error("{0}")]
+    Input(#[from] rodbox_core::InputError),
 }
 
 /// The parameter a study varies.
@@ -47,6 +76,16 @@ pub enum Parameter {
 }
 
 impl Parameter {
+    /// Its name in a study file.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Parameter::FrictionDeg => "friction_deg",
+            Parameter::StiffnessFactor => "stiffness_factor",
+            Parameter::DiameterMm => "diameter_mm",
+            Parameter::Packing => "packing",
+        }
+    }
+
     /// Label with unit.
     pub fn label(&self) -> &'static str {
         match self {
@@ -69,12 +108,69 @@ pub enum Domain {
     Fixed,
 }
 
-/// A study file.
+/// The `"scenario"` of a study file: the tag of `S` ([`Studied::SCENARIO`]), nothing else. It is
+/// left out of a wall study's JSON, so a wall study reads and writes as it did before studies
+/// named their scenario.
+pub struct ScenarioTag<S>(PhantomData<fn() -> S>);
+
+impl<S> ScenarioTag<S> {
+    /// The tag of `S`.
+    pub fn new() -> Self {
+        ScenarioTag(PhantomData)
+    }
+}
+impl<S> Default for ScenarioTag<S> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+impl<S> Clone for ScenarioTag<S> {
+    fn clone(&self) -> Self {
+        Self::new()
+    }
+}
+impl<S> PartialEq for ScenarioTag<S> {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+impl<S: Studied> std::fmt::Debug for ScenarioTag<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(S::SCENARIO)
+    }
+}
+impl<S: Studied> ScenarioTag<S> {
+    /// True for the retaining wall, whose study files need not name it.
+    pub fn is_wall(&self) -> bool {
+        S::SCENARIO == WallTestSpec::SCENARIO
+    }
+}
+impl<S: Studied> Serialize for ScenarioTag<S> {
+    fn serialize<Z: serde::Serializer>(&self, z: Z) -> Result<Z::Ok, Z::Error> {
+        z.serialize_str(S::SCENARIO)
+    }
+}
+impl<'de, S: Studied> Deserialize<'de> for ScenarioTag<S> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let tag = String::deserialize(d)?;
+        if tag == S::SCENARIO {
+            Ok(Self::new())
+        } else {
+            Err(serde::de::Error::custom(format!("`{tag}` where `{}` was expected", S::SCENARIO)))
+        }
+    }
+}
+
+/// A study file. `S` is the studied scenario: the retaining wall (the default, and the scenario of
+/// every study file that names none) or any other [`Studied`] scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StudySpec {
+#[serde(deny_unknown_fields, bound(serialize = "S: Studied", deserialize = "S: Studied"))]
+pub struct StudySpec<S: Studied = WallTestSpec> {
     /// Name (used for the output folder).
     pub name: String,
+    /// The scenario (`retaining_wall` when left out).
+    #[serde(default, skip_serializing_if = "ScenarioTag::is_wall")]
+    pub scenario: ScenarioTag<S>,
     /// What a reader should know.
     #[serde(default)]
     pub description: String,
@@ -95,9 +191,10 @@ pub struct StudySpec {
     /// Diameter study: domain sizing.
     #[serde(default)]
     pub domain: Domain,
-    /// The base test every run starts from (defaults: the paper's wall test).
+    /// The base test every run starts from (default: the scenario's defaults, for the wall the
+    /// paper's wall test).
     #[serde(default)]
-    pub base: WallTestSpec,
+    pub base: S,
 }
 
 fn default_seeds() -> Vec<u64> {
@@ -112,10 +209,17 @@ fn first_repeat<T: PartialEq>(v: &[T]) -> Option<(usize, usize)> {
     (1..v.len()).find_map(|b| v[..b].iter().position(|x| *x == v[b]).map(|a| (a, b)))
 }
 
-impl StudySpec {
+impl<S: Studied> StudySpec<S> {
     /// Checks the study.
     pub fn validate(&self) -> Result<(), StudyError> {
         let bad = |f: &str, m: String| Err(StudyError::Invalid { field: f.into(), message: m });
+        if !S::PARAMETERS.contains(&self.parameter) {
+            return Err(StudyError::NotStudied {
+                scenario: S::SCENARIO,
+                parameter: self.parameter,
+                allowed: S::PARAMETERS.iter().map(|p| p.name()).collect::<Vec<_>>().join(", "),
+            });
+        }
         if self.parameter != Parameter::Packing && self.values.is_empty() {
             return bad("values", "at least one value is needed".into());
         }
@@ -151,27 +255,25 @@ impl StudySpec {
         if self.random && self.seeds.is_empty() {
             return bad("seeds", "random packings need at least one seed".into());
         }
-        self.base.validate().map_err(|e| StudyError::Invalid { field: "base".into(), message: e.to_string() })
+        rodbox_scenarios::Scenario::validate(&self.base)
+            .map_err(|e| StudyError::Invalid { field: "base".into(), message: e.to_string() })
     }
 
-    /// The `--quick` version: a small backfill and short travel, for smoke runs and tests.
-    pub fn quick(&self) -> StudySpec {
+    /// The `--quick` version: the scenario's small and short base ([`Studied::quick`]), for smoke
+    /// runs and tests.
+    pub fn quick(&self) -> StudySpec<S> {
         let mut s = self.clone();
-        s.base.columns = 20;
-        s.base.layers = 6;
-        s.base.active_max_ratio = 0.01;
-        s.base.passive_max_ratio = 0.03;
-        s.base.settle_max_time_s = 0.15;
-        s.base.samples = 40;
+        s.base = self.base.quick();
         s.name = format!("{}-quick", self.name);
         s
     }
 }
 
-/// One run of a study.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunSpec {
-    /// Key: FNV-1a 64 of the canonical JSON of `wall`, in hex.
+/// One run of a study, as a line of `rodbox study plan`: its spec is written under the scenario's
+/// [`Studied::RUN_FIELD`] (`wall` for the wall test, as before studies were generic).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec<S: Studied = WallTestSpec> {
+    /// Key: FNV-1a 64 of the canonical (compact) JSON of `spec`, in hex.
     pub key: String,
     /// Parameter name.
     pub parameter: Parameter,
@@ -181,8 +283,51 @@ pub struct RunSpec {
     pub packing: String,
     /// Seed (0 for ordered).
     pub seed: u64,
-    /// The full wall test.
-    pub wall: WallTestSpec,
+    /// The full scenario spec of the run.
+    pub spec: S,
+}
+
+impl<S: Studied> Serialize for RunSpec<S> {
+    fn serialize<Z: serde::Serializer>(&self, z: Z) -> Result<Z::Ok, Z::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = z.serialize_struct("RunSpec", 6)?;
+        st.serialize_field("key", &self.key)?;
+        st.serialize_field("parameter", &self.parameter)?;
+        st.serialize_field("value", &self.value)?;
+        st.serialize_field("packing", &self.packing)?;
+        st.serialize_field("seed", &self.seed)?;
+        st.serialize_field(S::RUN_FIELD, &self.spec)?;
+        st.end()
+    }
+}
+
+impl<'de, S: Studied> Deserialize<'de> for RunSpec<S> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        struct Raw {
+            key: String,
+            parameter: Parameter,
+            value: Real,
+            packing: String,
+            seed: u64,
+            #[serde(flatten)]
+            rest: serde_json::Map<String, serde_json::Value>,
+        }
+        let mut raw = Raw::deserialize(d)?;
+        let spec = raw
+            .rest
+            .remove(S::RUN_FIELD)
+            .ok_or_else(|| serde::de::Error::missing_field(S::RUN_FIELD))
+            .and_then(|v| S::deserialize(v).map_err(serde::de::Error::custom))?;
+        Ok(RunSpec {
+            key: raw.key,
+            parameter: raw.parameter,
+            value: raw.value,
+            packing: raw.packing,
+            seed: raw.seed,
+            spec,
+        })
+    }
 }
 
 /// FNV-1a 64-bit hash, hex.
@@ -195,61 +340,42 @@ pub fn fnv_hex(text: &str) -> String {
     format!("{h:016x}")
 }
 
-fn run_key(wall: &WallTestSpec) -> String {
-    fnv_hex(&serde_json::to_string(wall).expect("spec serialises"))
+fn run_key<S: Serialize>(spec: &S) -> String {
+    fnv_hex(&serde_json::to_string(spec).expect("spec serialises"))
 }
 
 /// Expands a study into its runs, in a fixed order.
-pub fn plan(study: &StudySpec) -> Result<Vec<RunSpec>, StudyError> {
+pub fn plan<S: Studied>(study: &StudySpec<S>) -> Result<Vec<RunSpec<S>>, StudyError> {
     study.validate()?;
     let values: Vec<Real> = if study.parameter == Parameter::Packing { vec![0.0] } else { study.values.clone() };
     let mut runs = Vec::new();
     for &v in &values {
-        let mut base = study.base.clone();
-        base.mode = WallMode::Both;
-        match study.parameter {
-            Parameter::FrictionDeg => {
-                let c = &mut base.model.material.contact;
-                c.set_kn_ks_mu(c.kn(), c.ks(), v.to_radians().tan());
-                // as in the paper's Fig. 6, Coulomb is evaluated with the interior friction angle
-                base.theory.phi_deg = v;
-            }
-            Parameter::StiffnessFactor => {
-                let c = &mut base.model.material.contact;
-                c.set_kn_ks_mu(rodbox_contact::TABLE1_KN * v, rodbox_contact::TABLE1_KS * v, c.mu());
-            }
-            Parameter::DiameterMm => {
-                let d = v * 1e-3;
-                if study.domain == Domain::Fixed {
-                    let (w, h) = (base.columns as Real * base.diameter, base.layers as Real * base.diameter);
-                    base.columns = ((w / d).round() as usize).max(2);
-                    base.layers = ((h / d).round() as usize).max(2);
-                }
-                base.diameter = d;
-            }
-            Parameter::Packing => {}
-        }
-        base.model.dt = None; // rescaled per run from its own masses and stiffnesses
-        let mut variants: Vec<(String, u64, BackfillPacking)> = Vec::new();
-        if study.ordered {
-            variants.push(("ordered".into(), 0, BackfillPacking::Square { diameter_spread_m: 0.0, seed: 0 }));
-        }
-        if study.random {
-            let (porosity, dispersion) = match base.packing {
-                BackfillPacking::Random { porosity, dispersion, .. } => (porosity, dispersion),
-                _ => (0.207, 0.0),
-            };
-            for &seed in &study.seeds {
-                variants.push(("random".into(), seed, BackfillPacking::Random { porosity, seed, dispersion }));
-            }
-        }
-        for (packing, seed, p) in variants {
-            let mut wall = base.clone();
-            wall.packing = p;
-            runs.push(RunSpec { key: run_key(&wall), parameter: study.parameter, value: v, packing, seed, wall });
+        let base = study.base.vary(study.parameter, v, study.domain);
+        for (packing, seed, p) in packing_variants(study, base.packing()) {
+            let spec = base.with_packing(p);
+            runs.push(RunSpec { key: run_key(&spec), parameter: study.parameter, value: v, packing, seed, spec });
         }
     }
     Ok(runs)
+}
+
+/// The ordered lattice and one random packing per seed (keeping the base's porosity and
+/// dispersion), as the study asks.
+fn packing_variants<S: Studied>(study: &StudySpec<S>, base: &BackfillPacking) -> Vec<(String, u64, BackfillPacking)> {
+    let mut variants: Vec<(String, u64, BackfillPacking)> = Vec::new();
+    if study.ordered {
+        variants.push(("ordered".into(), 0, BackfillPacking::Square { diameter_spread_m: 0.0, seed: 0 }));
+    }
+    if study.random {
+        let (porosity, dispersion) = match *base {
+            BackfillPacking::Random { porosity, dispersion, .. } => (porosity, dispersion),
+            _ => (0.207, 0.0),
+        };
+        for &seed in &study.seeds {
+            variants.push(("random".into(), seed, BackfillPacking::Random { porosity, seed, dispersion }));
+        }
+    }
+    variants
 }
 
 /// One row of study.json.
@@ -293,7 +419,7 @@ pub struct Row {
     pub partial: bool,
 }
 
-fn ci(values: &[Real]) -> (Option<Real>, Option<(Real, Real)>) {
+pub(crate) fn ci(values: &[Real]) -> (Option<Real>, Option<(Real, Real)>) {
     match rodbox_theory::mean_ci95(values) {
         Ok(i) if i.is_defined() => (Some(i.mean), Some((i.lo, i.hi))),
         Ok(i) => (Some(i.mean), None),
@@ -378,28 +504,51 @@ pub struct Conclusion {
     pub evidence: String,
 }
 
-fn slope_verdict(claim: &str, x: &[Real], y: &[Real], expect_positive: bool, xname: &str) -> Conclusion {
+/// The fitted slope of `y` against `x` as a [`Conclusion`] about `claim`, its verdict given by
+/// `verdict` from the sign the 95 % interval supports (`None`: the interval contains zero).
+pub(crate) fn fit_trend(
+    claim: &str,
+    x: &[Real],
+    y: &[Real],
+    xname: &str,
+    verdict: impl Fn(Option<rodbox_theory::Sign>) -> &'static str,
+) -> (Option<rodbox_theory::LinearFit>, Conclusion) {
     match rodbox_theory::linear_fit(x, y) {
         Ok(f) => {
-            let sig = rodbox_theory::slope_sign_significant(&f);
-            let reproduced = match sig {
-                Some(rodbox_theory::Sign::Positive) if expect_positive => "yes",
-                Some(rodbox_theory::Sign::Negative) if !expect_positive => "yes",
-                Some(_) => "no",
-                None => "inconclusive",
-            };
-            Conclusion {
+            let reproduced = verdict(rodbox_theory::slope_sign_significant(&f));
+            let c = Conclusion {
                 claim: claim.into(),
                 reproduced: reproduced.into(),
                 evidence: format!(
                     "slope {:.4} per {xname}, 95 % CI [{:.4}, {:.4}], n = {}",
                     f.slope, f.slope_ci95.0, f.slope_ci95.1, f.n
                 ),
-            }
+            };
+            (Some(f), c)
         }
-        Err(e) => {
-            Conclusion { claim: claim.into(), reproduced: "inconclusive".into(), evidence: format!("no fit: {e}") }
-        }
+        Err(e) => (
+            None,
+            Conclusion { claim: claim.into(), reproduced: "inconclusive".into(), evidence: format!("no fit: {e}") },
+        ),
+    }
+}
+
+fn slope_verdict(claim: &str, x: &[Real], y: &[Real], expect_positive: bool, xname: &str) -> Conclusion {
+    let verdict = |sig| match sig {
+        Some(rodbox_theory::Sign::Positive) if expect_positive => "yes",
+        Some(rodbox_theory::Sign::Negative) if !expect_positive => "yes",
+        Some(_) => "no",
+        None => "inconclusive",
+    };
+    fit_trend(claim, x, y, xname, verdict).1
+}
+
+/// The axis a trend is fitted on (the stiffness per decade) and the unit of its slope.
+pub(crate) fn trend_axis(parameter: Parameter) -> (fn(Real) -> Real, &'static str) {
+    match parameter {
+        Parameter::FrictionDeg => (|v| v, "deg"),
+        Parameter::StiffnessFactor => (|v: Real| v.log10(), "decade of kn"),
+        Parameter::DiameterMm | Parameter::Packing => (|v| v, "mm"),
     }
 }
 
@@ -425,18 +574,14 @@ pub fn conclusions(parameter: Parameter, rows: &[Row]) -> Vec<Conclusion> {
         (x, y)
     };
     let mut out = Vec::new();
-    let (name, tr, up_ka, up_kp): (&str, fn(Real) -> Real, bool, bool) = match parameter {
-        Parameter::FrictionDeg => ("friction angle up", |v| v, false, true),
-        Parameter::StiffnessFactor => ("stiffness up", |v: Real| v.log10(), false, true),
-        Parameter::DiameterMm => ("diameter up", |v| v, true, false),
-        Parameter::Packing => ("", |v| v, false, false),
+    let (name, up_ka, up_kp) = match parameter {
+        Parameter::FrictionDeg => ("friction angle up", false, true),
+        Parameter::StiffnessFactor => ("stiffness up", false, true),
+        Parameter::DiameterMm => ("diameter up", true, false),
+        Parameter::Packing => ("", false, false),
     };
+    let (tr, xname) = trend_axis(parameter);
     if parameter != Parameter::Packing {
-        let xname = match parameter {
-            Parameter::FrictionDeg => "deg",
-            Parameter::StiffnessFactor => "decade of kn",
-            _ => "mm",
-        };
         let (x, y) = xy(|r| r.ka, tr);
         out.push(slope_verdict(
             &format!("{name}: K_a {} (random packings)", if up_ka { "up" } else { "down" }),
@@ -528,7 +673,7 @@ pub fn conclusions(parameter: Parameter, rows: &[Row]) -> Vec<Conclusion> {
     out
 }
 
-/// study.json.
+/// study.json of a wall study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudyOutput {
     /// The study (defaults filled in).
@@ -543,6 +688,70 @@ pub struct StudyOutput {
     pub conclusions: Vec<Conclusion>,
 }
 
+/// The scenarios a study file may name in `"scenario"`.
+pub const STUDIED_SCENARIOS: &[&str] = &[WallTestSpec::SCENARIO, BiaxialSpec::SCENARIO];
+
+/// A study of any studied scenario, as read from a study file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyStudy {
+    /// A retaining-wall study (a study file without `"scenario"`).
+    Wall(StudySpec<WallTestSpec>),
+    /// A biaxial-test study.
+    Biaxial(StudySpec<BiaxialSpec>),
+}
+
+/// Runs `$body` with `$s` bound to the typed study inside an [`AnyStudy`] (one arm per studied
+/// scenario), so code generic over [`Studied`] is written once.
+#[macro_export]
+macro_rules! with_study {
+    ($any:expr, $s:ident => $body:expr) => {
+        match $any {
+            $crate::AnyStudy::Wall($s) => $body,
+            $crate::AnyStudy::Biaxial($s) => $body,
+        }
+    };
+}
+
+fn parse_as<S: Studied>(v: serde_json::Value) -> Result<StudySpec<S>, StudyError> {
+    let s: StudySpec<S> = rodbox_scenarios::input::from_value_at(v, "")?;
+    s.validate()?;
+    Ok(s)
+}
+
+impl AnyStudy {
+    /// Reads and checks a study file's text, naming the JSON path of a wrong field.
+    pub fn from_json_str(text: &str) -> Result<AnyStudy, StudyError> {
+        Self::from_value(rodbox_scenarios::input::parse_value(text)?)
+    }
+
+    /// Reads and checks a parsed study file.
+    pub fn from_value(v: serde_json::Value) -> Result<AnyStudy, StudyError> {
+        let tag = match v.get("scenario") {
+            None => WallTestSpec::SCENARIO.to_string(),
+            Some(serde_json::Value::String(t)) => t.clone(),
+            Some(other) => return Err(StudyError::UnknownScenario(other.to_string())),
+        };
+        match tag.as_str() {
+            WallTestSpec::SCENARIO => parse_as(v).map(AnyStudy::Wall),
+            BiaxialSpec::SCENARIO => parse_as(v).map(AnyStudy::Biaxial),
+            _ => Err(StudyError::UnknownScenario(tag)),
+        }
+    }
+
+    /// The study's name.
+    pub fn name(&self) -> &str {
+        with_study!(self, s => &s.name)
+    }
+
+    /// The `--quick` version ([`StudySpec::quick`]).
+    pub fn quick(&self) -> AnyStudy {
+        match self {
+            AnyStudy::Wall(s) => AnyStudy::Wall(s.quick()),
+            AnyStudy::Biaxial(s) => AnyStudy::Biaxial(s.quick()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -550,6 +759,7 @@ mod tests {
     fn study(p: Parameter, values: Vec<Real>) -> StudySpec {
         StudySpec {
             name: "t".into(),
+            scenario: ScenarioTag::new(),
             description: String::new(),
             parameter: p,
             values,
@@ -569,7 +779,7 @@ mod tests {
         keys.sort();
         keys.dedup();
         assert_eq!(keys.len(), 8);
-        assert!((runs[0].wall.model.material.contact.mu() - 15.9_f64.to_radians().tan()).abs() < 1e-12);
+        assert!((runs[0].spec.model.material.contact.mu() - 15.9_f64.to_radians().tan()).abs() < 1e-12);
         // the plan is deterministic
         assert_eq!(plan(&study(Parameter::FrictionDeg, vec![15.9, 20.9])).unwrap(), runs);
     }
@@ -588,13 +798,13 @@ mod tests {
     #[test]
     fn stiffness_and_diameter_plans() {
         let runs = plan(&study(Parameter::StiffnessFactor, vec![0.1, 10.0])).unwrap();
-        assert!((runs[0].wall.model.material.contact.kn() - 1.035e6).abs() < 1e-3);
-        assert!((runs[4].wall.model.material.contact.ks() - 1.95e7).abs() < 1e-3);
+        assert!((runs[0].spec.model.material.contact.kn() - 1.035e6).abs() < 1e-3);
+        assert!((runs[4].spec.model.material.contact.ks() - 1.95e7).abs() < 1e-3);
         let mut s = study(Parameter::DiameterMm, vec![3.0]);
         s.domain = Domain::Fixed;
         let runs = plan(&s).unwrap();
-        assert_eq!(runs[0].wall.columns, 200);
-        assert_eq!(runs[0].wall.layers, 40);
+        assert_eq!(runs[0].spec.columns, 200);
+        assert_eq!(runs[0].spec.layers, 40);
     }
 
     #[test]
@@ -689,5 +899,51 @@ mod tests {
         assert!(lo < 0.32 && hi > 0.32 && (hi - lo - 2.0 * 4.303 * 0.02 / 3f64.sqrt()).abs() < 1e-3);
         let c = conclusions(Parameter::FrictionDeg, &rows);
         assert_eq!(c.iter().find(|c| c.claim.starts_with("ordered")).unwrap().reproduced, "yes");
+    }
+
+    #[test]
+    fn a_study_file_without_scenario_is_a_wall_study_and_writes_no_tag() {
+        let text = r#"{"name": "f", "parameter": "friction_deg", "values": [20.9]}"#;
+        let AnyStudy::Wall(s) = AnyStudy::from_json_str(text).unwrap() else { panic!("not a wall study") };
+        let json = serde_json::to_string(&s).unwrap();
+        assert!(!json.contains("scenario"), "{json}");
+        assert_eq!(serde_json::from_str::<StudySpec>(&json).unwrap(), s);
+        // the run key is the hash of the wall spec alone, as before studies named their scenario
+        let runs = plan(&s).unwrap();
+        assert_eq!(runs[0].key, fnv_hex(&serde_json::to_string(&runs[0].spec).unwrap()));
+        let line = serde_json::to_string(&runs[0]).unwrap();
+        assert!(line.contains("\"wall\":{"), "{line}");
+        assert_eq!(serde_json::from_str::<RunSpec>(&line).unwrap(), runs[0]);
+    }
+
+    #[test]
+    fn a_biaxial_study_names_its_scenario_and_varies_the_contact() {
+        let text = r#"{"name": "b", "scenario": "biaxial", "parameter": "friction_deg", "values": [10, 30],
+                       "ordered": false, "base": {"columns": 12}}"#;
+        let AnyStudy::Biaxial(s) = AnyStudy::from_json_str(text).unwrap() else { panic!("not a biaxial study") };
+        assert_eq!(s.base.columns, 12);
+        let runs = plan(&s).unwrap();
+        assert_eq!(runs.len(), 2 * 3);
+        assert!((runs[3].spec.model.material.contact.mu() - 30f64.to_radians().tan()).abs() < 1e-12);
+        let json = serde_json::to_string(&s).unwrap();
+        assert!(json.contains(r#""scenario":"biaxial""#), "{json}");
+        let line = serde_json::to_string(&runs[0]).unwrap();
+        assert_eq!(serde_json::from_str::<RunSpec<BiaxialSpec>>(&line).unwrap(), runs[0]);
+        // a biaxial study read as a wall study is refused by its tag
+        assert!(serde_json::from_str::<StudySpec>(&json).is_err());
+    }
+
+    #[test]
+    fn an_unstudied_scenario_and_a_wrong_base_are_refused_by_name() {
+        let e = AnyStudy::from_json_str(r#"{"name": "d", "scenario": "direct_shear", "parameter": "packing"}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("direct_shear") && e.contains("retaining_wall") && e.contains("biaxial"), "{e}");
+        let e = AnyStudy::from_json_str(
+            r#"{"name": "b", "scenario": "biaxial", "parameter": "packing", "base": {"active_max_ratio": 0.1}}"#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("active_max_ratio"), "{e}");
     }
 }
