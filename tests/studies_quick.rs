@@ -48,3 +48,51 @@ fn diameter_quick() {
 fn stiffness_quick() {
     run_quick("stiffness");
 }
+
+/// A study of another scenario: the biaxial test's mobilised friction angle against the inter-rod
+/// friction (5 to 40.9 deg, 3 seeds, 16 × 16 rods). A rod assembly with more friction between its
+/// rods is stronger: the fitted slope of φ_peak against φ_interior is positive, each seed's packing
+/// has a larger φ_residual at 40.9° than at 5°, and every φ is a finite, positive angle below 90°.
+/// The seed (the packing) moves φ_peak more than the friction does at this size (and φ_peak
+/// saturates above about 20°), so the fit's interval is not asked to exclude zero.
+#[test]
+fn biaxial_friction_quick() {
+    let dir = std::env::temp_dir().join(format!("rodbox-quick-biaxial-friction-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let st = Command::new(env!("CARGO_BIN_EXE_rodbox"))
+        .args(["study", "biaxial-friction", "--quick", "--quiet", "--out", dir.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success(), "study biaxial-friction --quick failed");
+    for f in ["study.json", "study.md", "trends.svg"] {
+        assert!(dir.join(f).exists(), "missing {f}");
+    }
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("study.json")).unwrap()).unwrap();
+    assert_eq!(v["planned"], 9);
+    assert_eq!(v["planned"], v["finished"], "not every run finished");
+    let phi = |r: &serde_json::Value, name: &str| {
+        r["numbers"].as_array().unwrap().iter().find(|n| n["name"] == name).and_then(|n| n["value"].as_f64())
+    };
+    let runs: Vec<&serde_json::Value> = v["rows"].as_array().unwrap().iter().filter(|r| r["kind"] == "run").collect();
+    assert_eq!(runs.len(), 9);
+    for r in &runs {
+        for name in ["phi_peak_deg", "phi_residual_deg"] {
+            let p = phi(r, name).unwrap_or_else(|| panic!("{name} missing in {r}"));
+            assert!(p.is_finite() && p > 0.0 && p < 90.0, "{name} = {p} in {r}");
+        }
+    }
+    // paired by packing: every seed's assembly keeps more strength at large strain with more friction
+    for seed in 1..=3 {
+        let at = |value: f64| {
+            let r = runs.iter().find(|r| r["seed"] == seed && r["value"].as_f64() == Some(value)).unwrap();
+            phi(r, "phi_residual_deg").unwrap()
+        };
+        assert!(at(40.9) > at(5.0), "seed {seed}: φ_residual {} at 40.9° <= {} at 5°", at(40.9), at(5.0));
+    }
+    let trend = v["trends"].as_array().unwrap().iter().find(|t| t["number"] == "phi_peak_deg").unwrap();
+    let slope = trend["slope"].as_f64().unwrap();
+    assert!(slope > 0.0, "φ_peak falls with inter-rod friction: {trend}");
+    let md = std::fs::read_to_string(dir.join("study.md")).unwrap();
+    assert!(md.contains("| phi_peak_deg |"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
