@@ -4,7 +4,7 @@
 //!
 //! There is no paper claim to check for these scenarios, so the verdict of a trend is only the
 //! sign the data support: `up` or `down` when the slope's interval excludes zero, `inconclusive`
-//! otherwise. The fit is the one the wall study's conclusions use ([`crate::fit_trend`]).
+//! otherwise. The fit is the one the wall study's conclusions use ([`crate::conclusions`]).
 
 use crate::{Conclusion, Parameter, RunSpec, Studied, StudyReport, StudySpec};
 use rodbox_core::Real;
