@@ -247,7 +247,7 @@ pub fn run_study<S: Studied>(
     let errors = run_all(dir, &todo, ctl, progress);
     let out = write_aggregate(study, &runs, dir)?;
     progress.finish(format!(
-        "{}: {} of {} runs finished in {:.1} s (this session)",
+        "{}: {} of {} runs finished in {:.1} s (this invocation)",
         study.name,
         out.finished(),
         out.planned(),
