@@ -193,9 +193,7 @@ impl Fitter<'_> {
             / cfg.mu_factors.iter().cloned().fold(f64::INFINITY, f64::min))
         .powf(1.0 / (cfg.mu_factors.len() - 1) as f64);
         for _ in 0..cfg.mu_extend {
-            let mut more: Vec<Params> = Vec::new();
-            for &m in grid {
-                let at = at_magnitude(cand, evals, m);
+            let ran = self.run_at_magnitudes(cand, pb, grid, evals, |at| {
                 let best = at.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).expect("grid");
                 let lo = at.iter().map(|a| a.0).fold(f64::INFINITY, f64::min);
                 let hi = at.iter().map(|a| a.0).fold(f64::NEG_INFINITY, f64::max);
@@ -204,16 +202,13 @@ impl Fitter<'_> {
                 } else if best.0 <= lo {
                     lo / step
                 } else {
-                    continue;
+                    return None;
                 };
-                if next >= cfg.mu_range[0] && next <= cfg.mu_range[1] {
-                    more.push(Params { mu: next, ..pb }.with(cand, m));
-                }
-            }
-            if more.is_empty() {
+                (next >= cfg.mu_range[0] && next <= cfg.mu_range[1]).then_some(next)
+            })?;
+            if !ran {
                 break;
             }
-            evals.extend(self.sc.losses(self.fit_idx, &more)?);
         }
         Ok(())
     }
@@ -232,19 +227,34 @@ impl Fitter<'_> {
         grid: &[f64],
         evals: &mut Vec<(Params, f64)>,
     ) -> Result<(), DiagnoseError> {
-        let vertices: Vec<Params> = grid
-            .iter()
-            .filter_map(|&m| {
-                let at = at_magnitude(cand, evals, m);
-                let (mu_s, _) = parabola_min(&at);
-                let known = at.iter().any(|(mu, _)| (mu - mu_s).abs() <= 1e-3 * mu.abs());
-                (mu_s.is_finite() && !known).then(|| Params { mu: mu_s, ..pb }.with(cand, m))
-            })
-            .collect();
-        if !vertices.is_empty() {
-            evals.extend(self.sc.losses(self.fit_idx, &vertices)?);
-        }
+        self.run_at_magnitudes(cand, pb, grid, evals, |at| {
+            let (mu_s, _) = parabola_min(at);
+            let known = at.iter().any(|(mu, _)| (mu - mu_s).abs() <= 1e-3 * mu.abs());
+            (mu_s.is_finite() && !known).then_some(mu_s)
+        })?;
         Ok(())
+    }
+
+    /// Runs, at each magnitude `m` of `grid` in order, the μ that `propose` picks from the
+    /// (μ, loss) pairs already evaluated at `m` (None: nothing to run there), all in one batch,
+    /// and adds the losses to `evals`. False where nothing was proposed.
+    fn run_at_magnitudes(
+        &self,
+        cand: Candidate,
+        pb: Params,
+        grid: &[f64],
+        evals: &mut Vec<(Params, f64)>,
+        propose: impl Fn(&[(f64, f64)]) -> Option<f64>,
+    ) -> Result<bool, DiagnoseError> {
+        let more: Vec<Params> = grid
+            .iter()
+            .filter_map(|&m| propose(&at_magnitude(cand, evals, m)).map(|mu| Params { mu, ..pb }.with(cand, m)))
+            .collect();
+        if more.is_empty() {
+            return Ok(false);
+        }
+        evals.extend(self.sc.losses(self.fit_idx, &more)?);
+        Ok(true)
     }
 
     /// Joint refinement of a fit: Nelder–Mead in (ln magnitude, μ, ln stiffness scale) from the
