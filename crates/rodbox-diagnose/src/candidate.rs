@@ -422,6 +422,52 @@ mod tests {
         }
     }
 
+    /// Each candidate is an engine model: its magnitude lands where the engine reads it, in the
+    /// contact law or in each rig. One arm per candidate (the match is exhaustive, so a new
+    /// candidate's row and its check go together).
+    #[test]
+    fn each_magnitude_lands_in_the_engine_spec() {
+        use rodbox_contact::CohesionSpec as Coh;
+        use rodbox_contact::RollingSpec as Rol;
+        for c in ALL {
+            let m = c.def().grid[c.def().grid.len() / 2];
+            let p = Params::base(0.38, 0.0).with(c, m);
+            assert_eq!(c.magnitude(&p), m);
+            let mut shear = DirectShearSpec::default();
+            let kn = shear.model.material.contact.kn();
+            apply_contact(&mut shear.model.material.contact, &p);
+            apply_shear_rig(&mut shear, &p);
+            let mut wall = WallTestSpec {
+                packing: BackfillPacking::Random { porosity: 0.207, seed: 0, dispersion: 0.0 },
+                ..Default::default()
+            };
+            let wall_rig = apply_wall_rig(&mut wall, &p);
+            let law = &shear.model.material.contact;
+            match c {
+                Candidate::Cohesion => assert!(matches!(law.cohesion, Coh::ConstantPull { f0 } if f0 == m)),
+                Candidate::RollingResistance => assert!(matches!(law.rolling, Rol::Linear { mu_r } if mu_r == m)),
+                Candidate::WallFriction => assert_eq!((shear.wall_friction, wall.wall_friction), (m, m)),
+                Candidate::EndFriction => {
+                    let e = shear.end_friction.expect("end friction on the direct shear rig");
+                    assert_eq!(e.mu * e.lateral_ratio, m);
+                    assert!(wall_rig.is_err(), "the wall rig has no rod ends to carry it");
+                }
+                Candidate::HertzContact => {
+                    let NormalSpec::Hertz { kn: k, overlap_ref, .. } = law.normal else {
+                        panic!("not Hertz: {:?}", law.normal)
+                    };
+                    assert_eq!(k, kn);
+                    assert!((k * overlap_ref - m).abs() < 1e-9 * m, "F_ref = kn·overlap_ref");
+                }
+                // the direct shear packing realisation draws the diameters (tests/diagnose.rs)
+                Candidate::SizeDispersion => {
+                    assert!(matches!(wall.packing, BackfillPacking::Random { dispersion, .. } if dispersion == m))
+                }
+            }
+            assert!(wall_rig.is_ok() || c == Candidate::EndFriction, "{}: {wall_rig:?}", c.name());
+        }
+    }
+
     #[test]
     fn separating_tests_are_symmetric() {
         for a in ALL {

@@ -19,23 +19,17 @@ use rodbox_scenarios::Control;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// What a prove case hides: nothing, or one candidate (each candidate with a proof range,
-/// [`crate::candidate::CandidateDef::proof`], has a variant; a test checks it).
+/// What a prove case hides: nothing, or one candidate that has a proof range
+/// ([`crate::candidate::CandidateDef::proof`]), drawn from that range. The hideable effects are
+/// the table's rows with a range ([`Hidden::all`]), so a new candidate with a range can be hidden
+/// without a list here. In JSON: `"none"` or the candidate's name (`"cohesion"`, …).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(try_from = "String", into = "String")]
 pub enum Hidden {
     /// Nothing (null case).
     None,
-    /// Cohesion f0 drawn in [3, 10] N.
-    Cohesion,
-    /// Rolling resistance μ_r drawn in [0.05, 0.3].
-    RollingResistance,
-    /// End friction μ_end·λ drawn in [0.05, 0.3].
-    EndFriction,
-    /// Hertz contact, F_ref drawn log-uniformly in [10, 100] N.
-    HertzContact,
-    /// Size dispersion δ drawn in [0.02, 0.1].
-    SizeDispersion,
+    /// This candidate, its magnitude drawn from its proof range.
+    Effect(Candidate),
 }
 
 impl Hidden {
@@ -48,29 +42,39 @@ impl Hidden {
     pub fn candidate(self) -> Option<Candidate> {
         match self {
             Hidden::None => None,
-            Hidden::Cohesion => Some(Candidate::Cohesion),
-            Hidden::RollingResistance => Some(Candidate::RollingResistance),
-            Hidden::EndFriction => Some(Candidate::EndFriction),
-            Hidden::HertzContact => Some(Candidate::HertzContact),
-            Hidden::SizeDispersion => Some(Candidate::SizeDispersion),
+            Hidden::Effect(c) => Some(c),
         }
     }
 
-    /// Every kind of case.
-    pub const ALL: [Hidden; 6] = [
-        Hidden::None,
-        Hidden::Cohesion,
-        Hidden::RollingResistance,
-        Hidden::EndFriction,
-        Hidden::HertzContact,
-        Hidden::SizeDispersion,
-    ];
+    /// Every kind of case: the null case, then each candidate with a proof range in table order.
+    pub fn all() -> Vec<Hidden> {
+        std::iter::once(Hidden::None)
+            .chain(crate::candidate::ALL.into_iter().filter(|c| c.def().proof.is_some()).map(Hidden::Effect))
+            .collect()
+    }
 
     /// Draws a magnitude in this effect's proof range ([`crate::candidate::CandidateDef::proof`],
-    /// inside its candidate's plausible grid).
+    /// inside its candidate's plausible grid); None for a null case or a candidate without a range
+    /// ([`prove`] refuses such a case).
     pub fn draw(self, rng: &mut Pcg64) -> Option<f64> {
-        let range = self.candidate()?.def().proof.expect("a hidden candidate has a proof range");
-        Some(range.draw(rng))
+        Some(self.candidate()?.def().proof?.draw(rng))
+    }
+}
+
+impl From<Hidden> for String {
+    fn from(h: Hidden) -> String {
+        h.name().to_string()
+    }
+}
+
+impl TryFrom<String> for Hidden {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Hidden, String> {
+        Hidden::all().into_iter().find(|h| h.name() == name).ok_or_else(|| {
+            let names: Vec<&str> = Hidden::all().into_iter().map(Hidden::name).collect();
+            format!("{name:?} cannot be hidden by the proof (allowed: {})", names.join(", "))
+        })
     }
 }
 
@@ -122,16 +126,16 @@ impl Default for ProveConfig {
             normal_stresses_kpa: vec![27.24, 108.96, 217.93],
             shear_mm: 3.0,
             cases: vec![
-                Hidden::Cohesion,
+                Hidden::Effect(Candidate::Cohesion),
                 Hidden::None,
-                Hidden::RollingResistance,
-                Hidden::EndFriction,
-                Hidden::HertzContact,
+                Hidden::Effect(Candidate::RollingResistance),
+                Hidden::Effect(Candidate::EndFriction),
+                Hidden::Effect(Candidate::HertzContact),
                 Hidden::None,
-                Hidden::SizeDispersion,
-                Hidden::EndFriction,
+                Hidden::Effect(Candidate::SizeDispersion),
+                Hidden::Effect(Candidate::EndFriction),
                 Hidden::None,
-                Hidden::RollingResistance,
+                Hidden::Effect(Candidate::RollingResistance),
             ],
             seed: 7,
             gen_seed: 1000,
@@ -263,7 +267,7 @@ impl ProveConfig {
         cfg.diagnose.rate_check = false;
         cfg.normal_stresses_kpa = vec![27.24, 108.96];
         cfg.shear_mm = 2.0;
-        cfg.cases = vec![Hidden::Cohesion, Hidden::RollingResistance, Hidden::None];
+        cfg.cases = vec![Hidden::Effect(Candidate::Cohesion), Hidden::Effect(Candidate::RollingResistance), Hidden::None];
         cfg
     }
 }
@@ -276,6 +280,9 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
             "only_cases: case {bad} does not exist (allowed 1..={})",
             cfg.cases.len()
         )));
+    }
+    if let Some(c) = cfg.cases.iter().filter_map(|h| h.candidate()).find(|c| c.def().proof.is_none()) {
+        return Err(DiagnoseError::Input(format!("cases: {} has no proof range and cannot be hidden", c.name())));
     }
     let mut rng = Pcg64::seed_from_u64(cfg.seed);
     let scen = &cfg.diagnose.scenario;
@@ -395,13 +402,18 @@ mod tests {
 
     #[test]
     fn every_candidate_with_a_proof_range_can_be_hidden() {
+        let all = Hidden::all();
         for c in crate::candidate::ALL {
-            let hidden = Hidden::ALL.iter().any(|h| h.candidate() == Some(c));
-            assert_eq!(hidden, c.def().proof.is_some(), "{}: a proof range and a Hidden variant go together", c.name());
+            assert_eq!(all.contains(&Hidden::Effect(c)), c.def().proof.is_some(), "{}", c.name());
         }
-        for h in Hidden::ALL {
+        for h in all {
             let mut rng = Pcg64::seed_from_u64(1);
             assert_eq!(h.draw(&mut rng).is_some(), h != Hidden::None);
+            // the JSON of a case is its name, as when Hidden was a list of unit variants
+            let js = serde_json::to_string(&h).unwrap();
+            assert_eq!(js, format!("{:?}", h.name()));
+            assert_eq!(serde_json::from_str::<Hidden>(&js).unwrap(), h);
         }
+        assert!(serde_json::from_str::<Hidden>("\"wall_friction\"").is_err());
     }
 }

@@ -148,54 +148,39 @@ fn one_sim_timing() {
     );
 }
 
-/// Each candidate is a real engine model: its magnitude lands in the scenario the engine runs.
+/// Every candidate's magnitude makes a valid direct shear run, and the base model has none of
+/// them (where each magnitude lands is checked per candidate in `candidate.rs`'s tests).
 #[test]
 fn candidates_are_engine_models() {
     use rodbox_contact::NormalSpec;
-    use rodbox_diagnose::Candidate;
     let s = small_scenario();
     let (disks, w, split) = s.geometry().unwrap();
     let rig = Rig { width: w, split, shear_mm: 1.0 };
     let base = Params::base(0.38, 0.0);
     for c in Candidate::all() {
         let grid = c.default_grid();
-        assert!(grid.windows(2).all(|g| g[0] < g[1] && g[0] > 0.0), "{c:?} grid {grid:?}");
-        let m = grid[grid.len() / 2];
-        let p = base.with(c, m);
-        assert_eq!(c.magnitude(&p), m);
-        let spec = perturbed_spec(&s, &disks, rig, 54.48, &p, 3, 1e-4, None);
-        spec.validate().unwrap();
-        let law = &spec.model.material.contact;
-        match c {
-            Candidate::HertzContact => {
-                let NormalSpec::Hertz { kn, overlap_ref, .. } = law.normal else {
-                    panic!("not Hertz: {:?}", law.normal)
-                };
-                assert!((kn * overlap_ref - m).abs() < 1e-9 * m, "F_ref = kn·overlap_ref");
-            }
-            Candidate::EndFriction => {
-                let e = spec.end_friction.unwrap();
-                assert_eq!(e.mu * e.lateral_ratio, m);
-            }
-            Candidate::SizeDispersion => {
-                let d = spec.packing_disks.as_ref().unwrap();
-                let ratios: Vec<f64> = d.iter().zip(&disks).map(|(a, b)| a.radius / b.radius).collect();
-                assert!(ratios.iter().all(|r| *r <= 1.0 && *r >= 1.0 - m), "{ratios:?}");
-                let spread = ratios.iter().cloned().fold(1.0, f64::min);
-                assert!(spread < 1.0 - 0.5 * m, "dispersion too small: {spread}");
-            }
-            Candidate::Cohesion => {
-                assert!(matches!(law.cohesion, rodbox_contact::CohesionSpec::ConstantPull { f0 } if f0 == m))
-            }
-            Candidate::RollingResistance => {
-                assert!(matches!(law.rolling, rodbox_contact::RollingSpec::Linear { mu_r } if mu_r == m))
-            }
-            Candidate::WallFriction => assert_eq!(spec.wall_friction, m),
-        }
-        // the base model has none of them
-        let b = perturbed_spec(&s, &disks, rig, 54.48, &base, 3, 1e-4, None);
-        assert!(matches!(b.model.material.contact.normal, NormalSpec::Linear { .. }) && b.end_friction.is_none());
+        let p = base.with(c, grid[grid.len() / 2]);
+        perturbed_spec(&s, &disks, rig, 54.48, &p, 3, 1e-4, None).validate().unwrap();
     }
+    let b = perturbed_spec(&s, &disks, rig, 54.48, &base, 3, 1e-4, None);
+    assert!(matches!(b.model.material.contact.normal, NormalSpec::Linear { .. }) && b.end_friction.is_none());
+}
+
+/// The direct shear rig's size dispersion δ: its packing realisation draws each diameter in
+/// `d·(1 − δ·u)`, so it shrinks only, and by up to δ.
+#[test]
+fn size_dispersion_draws_the_diameters() {
+    let s = small_scenario();
+    let (disks, w, split) = s.geometry().unwrap();
+    let rig = Rig { width: w, split, shear_mm: 1.0 };
+    let m = 0.05;
+    let p = Params::base(0.38, 0.0).with(Candidate::SizeDispersion, m);
+    let spec = perturbed_spec(&s, &disks, rig, 54.48, &p, 3, 1e-4, None);
+    let d = spec.packing_disks.as_ref().unwrap();
+    let ratios: Vec<f64> = d.iter().zip(&disks).map(|(a, b)| a.radius / b.radius).collect();
+    assert!(ratios.iter().all(|r| *r <= 1.0 && *r >= 1.0 - m), "{ratios:?}");
+    let spread = ratios.iter().cloned().fold(1.0, f64::min);
+    assert!(spread < 1.0 - 0.5 * m, "dispersion too small: {spread}");
 }
 
 /// The magnitude interval: Δχ² = 1 on a well-fitting profile, scaled by the reduced chi-square on
@@ -310,7 +295,7 @@ fn seed_scatter_probe() {
     let seeds: Vec<u64> = if std::env::var("RODBOX_PROBE_MD").is_ok() { vec![1] } else { vec![1, 5] };
     for seed in seeds {
         let mut cfg = ProveConfig::default();
-        cfg.cases = vec![Hidden::Cohesion];
+        cfg.cases = vec![Hidden::Effect(Candidate::Cohesion)];
         cfg.diagnose.seed = seed;
         cfg.diagnose.rate_check = false;
         let rep = prove(&cfg, &Control::default()).unwrap();
