@@ -30,3 +30,71 @@ pub fn scenario_from_text(text: &str, base: &Path) -> Result<ScenarioSpec> {
     spec.validate()?;
     Ok(spec)
 }
+
+/// Why the inputs of a direct shear diagnosis could not be read ([`read_diagnosis_cases`]).
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum DiagnosisInputError {
+    /// A file could not be read.
+    Io {
+        /// The path.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A recording is unreadable.
+    Recording(rodbox_diagnose::RecordingError),
+    /// A packing is unreadable.
+    Parse(String),
+}
+
+impl std::fmt::Display for DiagnosisInputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Io { path, source } => write!(f, "{path}: {source}"),
+            Self::Recording(e) => e.fmt(f),
+            Self::Parse(s) => f.write_str(s),
+        }
+    }
+}
+
+impl std::error::Error for DiagnosisInputError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Io { source, .. } => Some(source),
+            Self::Recording(e) => e.source(),
+            Self::Parse(_) => None,
+        }
+    }
+}
+
+fn read_text(p: &Path) -> Result<String, DiagnosisInputError> {
+    std::fs::read_to_string(p).map_err(|e| DiagnosisInputError::Io { path: p.display().to_string(), source: e })
+}
+
+/// Reads the recordings of a direct shear diagnosis (and, for each, an optional packing CSV
+/// `x_m,y_m,radius_m`, e.g. the settled positions) into the inputs of
+/// [`rodbox_diagnose::diagnose`]. `normal_stress_kpa` applies to every recording (None: from the
+/// file names `sigma_<Pa>.csv`); `columns` are `quantity=HEADER` overrides.
+pub fn read_diagnosis_cases(
+    recordings: &[std::path::PathBuf],
+    packings: &[Option<std::path::PathBuf>],
+    normal_stress_kpa: Option<f64>,
+    columns: &[String],
+) -> Result<Vec<rodbox_diagnose::CaseInput>, DiagnosisInputError> {
+    let mut inputs = Vec::new();
+    for (i, p) in recordings.iter().enumerate() {
+        let name = p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let recording = rodbox_diagnose::parse_recording(&read_text(p)?, &name, normal_stress_kpa, columns)
+            .map_err(DiagnosisInputError::Recording)?;
+        let packing = match packings.get(i).cloned().flatten() {
+            Some(pp) => Some(
+                rodbox_packing::parse_csv(&read_text(&pp)?)
+                    .map_err(|e| DiagnosisInputError::Parse(format!("{}: {e}", pp.display())))?,
+            ),
+            None => None,
+        };
+        inputs.push(rodbox_diagnose::CaseInput { recording, packing });
+    }
+    Ok(inputs)
+}

@@ -1,11 +1,12 @@
 //! Writing scenario results: result.json beside the report files each scenario makes
-//! ([`Outcome::report`]: curves.csv, report.md, SVG plots).
+//! ([`Outcome::report`]: curves.csv, report.md, SVG plots); likewise a diagnosis's
+//! diagnosis.json beside its report files ([`write_diagnosis`]).
 //!
 //! Files are written atomically (temporary file, then rename), so an interrupted run never
 //! leaves a half-written file behind.
 
 use anyhow::{Context, Result};
-use rodbox_scenarios::{Outcome, ScenarioResult};
+use rodbox_scenarios::{Outcome, ReportFile, ScenarioResult};
 use serde::Serialize;
 use std::path::Path;
 
@@ -33,6 +34,18 @@ pub fn write_scenario(dir: &Path, res: &ScenarioResult) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_atomic(&dir.join("result.json"), &envelope_json(res)?)?;
     for f in res.report() {
+        write_atomic(&dir.join(&f.name), &f.text)?;
+    }
+    Ok(())
+}
+
+/// Writes a diagnosis into `dir` (created if need be): `diagnosis.json` (the value) and its
+/// report files (`diagnosis.md`, the SVG overlays: [`rodbox_diagnose::Diagnosis::report`],
+/// [`rodbox_diagnose::WallDiagnosis::report`]).
+pub fn write_diagnosis<T: Serialize>(dir: &Path, value: &T, report: &[ReportFile]) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_atomic(&dir.join("diagnosis.json"), &serde_json::to_string_pretty(value)?)?;
+    for f in report {
         write_atomic(&dir.join(&f.name), &f.text)?;
     }
     Ok(())

@@ -2,7 +2,7 @@
 //!
 //! The native half of the `rodbox` Python package (`rodbox._native`). It is deliberately thin:
 //! every function takes JSON text, runs one of the library entry points the CLI runs
-//! ([`Scenario::run`], [`rodbox::study_run::run_study`], [`rodbox_diagnose::diagnose_files`] /
+//! ([`Scenario::run`], [`rodbox::study_run::run_study`], [`rodbox_diagnose::diagnose`] /
 //! [`rodbox_diagnose::diagnose_wall`]) and returns the JSON the CLI would write. The pure-Python
 //! package (`python/rodbox/`) turns that JSON into result objects and numpy arrays, so the
 //! conversion code lives where numpy and pandas are, and the numbers a Python user sees are the
@@ -83,11 +83,9 @@ fn diagnose_kind(e: &rodbox_diagnose::DiagnoseError) -> &'static str {
 }
 
 /// The class of a diagnosis error read from files.
-fn files_kind(e: &rodbox_diagnose::FilesError) -> &'static str {
-    use rodbox_diagnose::FilesError;
+fn input_kind(e: &rodbox::input::DiagnosisInputError) -> &'static str {
     match e {
-        FilesError::Diagnose(d) => diagnose_kind(d),
-        FilesError::Io { .. } => "OSError",
+        rodbox::input::DiagnosisInputError::Io { .. } => "OSError",
         _ => "InputError",
     }
 }
@@ -381,9 +379,11 @@ fn diagnose(
                 packings.into_iter().map(Some).collect()
             };
             let (r, interrupted) = drive(py, progress.map_or(Probe::None, Probe::Driver), move |ctl| {
-                rodbox_diagnose::diagnose_files(&cfg, &recordings, &packs, normal_stress_kpa, &columns, &out, &ctl)
-                    .map_err(|e| (files_kind(&e), e.to_string()))
-                    .and_then(|d| serde_json::to_string(&d).map_err(|e| ("RodboxError", e.to_string())))
+                let inputs = rodbox::input::read_diagnosis_cases(&recordings, &packs, normal_stress_kpa, &columns)
+                    .map_err(|e| (input_kind(&e), e.to_string()))?;
+                let d = rodbox_diagnose::diagnose(&cfg, &inputs, &ctl).map_err(|e| (diagnose_kind(&e), e.to_string()))?;
+                rodbox::output::write_diagnosis(&out, &d, &d.report()).map_err(|e| ("OSError", format!("{e:#}")))?;
+                serde_json::to_string(&d).map_err(|e| ("RodboxError", e.to_string()))
             })?;
             (r, interrupted)
         }
@@ -451,7 +451,7 @@ fn wall_diagnosis(
         recs.push(r);
     }
     let d = rodbox_diagnose::diagnose_wall(cfg, &recs, ctl).map_err(|e| (diagnose_kind(&e), e.to_string()))?;
-    d.write(out).map_err(|e| ("OSError", format!("writing {}: {e}", out.display())))?;
+    rodbox::output::write_diagnosis(out, &d, &d.report()).map_err(|e| ("OSError", format!("{e:#}")))?;
     serde_json::to_string(&d).map_err(|e| ("RodboxError", e.to_string()))
 }
 

@@ -97,10 +97,12 @@ fn direct_shear(ds: rodbox_scenarios::direct_shear::DirectShearSpec, a: Diagnose
     let packs: Vec<Option<PathBuf>> =
         if a.packing.is_empty() { vec![None; a.recording.len()] } else { a.packing.into_iter().map(Some).collect() };
     let (ctl, pb) = progress_control(a.quiet, "diagnose");
-    let d = rodbox_diagnose::diagnose_files(&cfg, &a.recording, &packs, a.normal_stress_kpa, &a.column, &a.out, &ctl)?;
+    let inputs = rodbox::input::read_diagnosis_cases(&a.recording, &packs, a.normal_stress_kpa, &a.column)?;
+    let d = rodbox_diagnose::diagnose(&cfg, &inputs, &ctl)?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
+    rodbox::output::write_diagnosis(&a.out, &d, &d.report())?;
     println!(
         "{}missing physics: {}; wrote {}",
         super::common::partial_mark(ctl.cancelled()),
@@ -139,7 +141,7 @@ fn wall(ws: rodbox_scenarios::wall::WallTestSpec, a: DiagnoseArgs) -> Result<()>
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    d.write(&a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    rodbox::output::write_diagnosis(&a.out, &d, &d.report())?;
     println!(
         "{}wall test: {} of {} regions beyond |z| 2 over {} recording(s), {} rig note(s); missing physics: {}; wrote {}",
         super::common::partial_mark(ctl.cancelled()),
@@ -304,7 +306,7 @@ fn write_proof(out: &Path, rep: &rodbox_diagnose::ProveReport) -> Result<()> {
     rodbox::output::write_atomic(&out.join("prove.json"), &serde_json::to_string_pretty(rep)?)?;
     // each blind diagnosis in full (diagnosis.json/.md and the overlays), to see why a case failed
     for (c, d) in rep.cases.iter().zip(&rep.diagnoses) {
-        d.write(&out.join(format!("case_{}", c.case)))?;
+        rodbox::output::write_diagnosis(&out.join(format!("case_{}", c.case)), d, &d.report())?;
     }
     Ok(())
 }

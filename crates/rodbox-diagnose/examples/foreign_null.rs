@@ -19,8 +19,10 @@
 //! other part of it, the `sd_other` of the model-form calibration rows; with mode `truth`, what
 //! `benches/peer/foreign/model_form_rows.py` reads).
 
-use rodbox_diagnose::{diagnose_files, lammps_rig, Candidate, DiagnoseConfig};
+use rodbox_diagnose::{diagnose, lammps_rig, Candidate, DiagnoseConfig};
 use std::path::PathBuf;
+
+mod common;
 
 fn env<T: std::str::FromStr>(k: &str) -> Option<T> {
     std::env::var(k).ok().and_then(|v| v.parse().ok())
@@ -72,21 +74,9 @@ fn main() {
         }
         _ => {}
     }
-    let mut recs: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.file_name().map(|n| n.to_string_lossy().starts_with("sigma_")).unwrap_or(false))
-        .collect();
-    recs.sort();
-    let packs: Vec<Option<PathBuf>> = recs
-        .iter()
-        .map(|p| {
-            let q = dir.join(format!("settled_positions_{}", p.file_name().unwrap().to_string_lossy()));
-            q.exists().then_some(q)
-        })
-        .collect();
     let ctl = rodbox_scenarios::Control::default();
-    let d = diagnose_files(&cfg, &recs, &packs, None, &[], &out, &ctl).expect("diagnosis");
+    let d = diagnose(&cfg, &common::read_folder(&dir), &ctl).expect("diagnosis");
+    common::write(&out, &d);
     let e = &d.errors;
     let n = (e.n_fitted + e.n_heldout).max(1) as f64;
     println!(

@@ -5,8 +5,10 @@
 //! `cargo run --release -p rodbox-diagnose --example worked_example -- DIR OUT`
 
 use rodbox_contact::{CoulombCap, DampingSpec};
-use rodbox_diagnose::{diagnose_files, DiagnoseConfig};
+use rodbox_diagnose::{diagnose, DiagnoseConfig};
 use std::path::PathBuf;
+
+mod common;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -24,20 +26,8 @@ fn main() {
     // foreign data from another program: calibrate kn/ks with μ (opt-in; see docs/diagnosis.md,
     // "Base calibration", for why it is off by default)
     cfg.stiffness_evals = 16;
-    let mut recs: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.file_name().map(|n| n.to_string_lossy().starts_with("sigma_")).unwrap_or(false))
-        .collect();
-    recs.sort();
-    let packs: Vec<Option<PathBuf>> = recs
-        .iter()
-        .map(|p| {
-            let q = dir.join(format!("settled_positions_{}", p.file_name().unwrap().to_string_lossy()));
-            q.exists().then_some(q)
-        })
-        .collect();
     let ctl = rodbox_scenarios::Control::default();
-    let d = diagnose_files(&cfg, &recs, &packs, None, &[], &out, &ctl).expect("diagnosis");
+    let d = diagnose(&cfg, &common::read_folder(&dir), &ctl).expect("diagnosis");
+    common::write(&out, &d);
     println!("{}", d.to_markdown());
 }

@@ -49,6 +49,11 @@
 //!    peak position that stays wrong is reported as a likely rig-description mismatch.
 //! 6. **Report** ([`Diagnosis`]): JSON, Markdown, SVG overlays of recording, base and final model.
 //!
+//! The crate reads and writes no files: it takes the recordings' text (and parsed packings) and
+//! returns the diagnosis with its report files ([`Diagnosis::report`],
+//! [`WallDiagnosis::report`]); the `rodbox` binary reads the inputs and writes the outputs, as it
+//! does for scenarios.
+//!
 //! **Retaining wall** ([`wall_diagnose`], [`wall_fit`]): each wall recording ([`wall_recording`])
 //! is compared region by region (K0, mobilisation displacement, active plateau or passive peak,
 //! residual) with the base model's packing realisations through the same standardised residuals,
@@ -104,63 +109,3 @@ pub use wall_diagnose::{
     WallMismatch, WallRegionRow,
 };
 pub use wall_recording::{parse_wall_recording, wall_features, WallFeatures, WallNorm, WallRecording};
-
-use std::path::{Path, PathBuf};
-
-/// Errors of [`diagnose_files`].
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum FilesError {
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The path.
-        path: String,
-        /// The error.
-        source: std::io::Error,
-    },
-    /// A recording is unreadable.
-    #[error(transparent)]
-    Recording(#[from] RecordingError),
-    /// A packing or scenario file is unreadable.
-    #[error("{0}")]
-    Parse(String),
-    /// The diagnosis failed.
-    #[error(transparent)]
-    Diagnose(#[from] DiagnoseError),
-}
-
-fn read(p: &Path) -> Result<String, FilesError> {
-    std::fs::read_to_string(p).map_err(|e| FilesError::Io { path: p.display().to_string(), source: e })
-}
-
-/// What the CLI (`rodbox diagnose`) calls: reads the recordings (and, for each, an optional
-/// packing CSV `x_m,y_m,radius_m`, e.g. the settled positions), diagnoses and writes the report
-/// into `out`. `normal_stress_kpa` applies to every recording (None: from the file names);
-/// `columns` are `quantity=HEADER` overrides.
-pub fn diagnose_files(
-    cfg: &DiagnoseConfig,
-    recordings: &[PathBuf],
-    packings: &[Option<PathBuf>],
-    normal_stress_kpa: Option<f64>,
-    columns: &[String],
-    out: &Path,
-    ctl: &rodbox_scenarios::Control,
-) -> Result<Diagnosis, FilesError> {
-    let mut inputs = Vec::new();
-    for (i, p) in recordings.iter().enumerate() {
-        let name = p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        let recording = parse_recording(&read(p)?, &name, normal_stress_kpa, columns)?;
-        let packing = match packings.get(i).cloned().flatten() {
-            Some(pp) => Some(
-                rodbox_packing::parse_csv(&read(&pp)?)
-                    .map_err(|e| FilesError::Parse(format!("{}: {e}", pp.display())))?,
-            ),
-            None => None,
-        };
-        inputs.push(CaseInput { recording, packing });
-    }
-    let d = diagnose(cfg, &inputs, ctl)?;
-    d.write(out).map_err(|e| FilesError::Io { path: out.display().to_string(), source: e })?;
-    Ok(d)
-}

@@ -3,7 +3,7 @@
 use crate::diagnose::{Diagnosis, RegionResidual};
 use rodbox_plot::{Chart, Series};
 use std::fmt::Write as _;
-use std::path::Path;
+use rodbox_scenarios::ReportFile;
 
 fn table(out: &mut String, rows: &[RegionResidual]) {
     out.push_str("| curve | σ_n (kPa) | set | region | recording | simulation | difference | sd | z |\n");
@@ -228,11 +228,12 @@ impl Diagnosis {
         table(s, &self.residuals_after);
     }
 
-    /// Writes `diagnosis.json`, `diagnosis.md` and one SVG overlay per recording into `dir`.
-    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
-        std::fs::create_dir_all(dir)?;
-        std::fs::write(dir.join("diagnosis.json"), serde_json::to_string_pretty(self).map_err(std::io::Error::other)?)?;
-        std::fs::write(dir.join("diagnosis.md"), self.to_markdown())?;
+    /// The report files besides `diagnosis.json` (the value itself, which the caller writes):
+    /// `diagnosis.md` and two SVG overlays per recording (`<name>_stress.svg`,
+    /// `<name>_dilation.svg`: the recording, the base and the final model). Nothing is written
+    /// here; the binary writes them.
+    pub fn report(&self) -> Vec<ReportFile> {
+        let mut files = vec![ReportFile::new("diagnosis.md", self.to_markdown())];
         for c in &self.curves {
             let pts = |u: &[f64], y: &[f64]| -> Vec<(f64, f64)> { u.iter().copied().zip(y.iter().copied()).collect() };
             let title = format!("{}: σ_n = {:.2} kPa", c.name, c.normal_stress_kpa);
@@ -244,7 +245,7 @@ impl Diagnosis {
                     pts(&c.improved.u_mm, &c.improved.tau_kpa),
                 ));
             let stem = c.name.trim_end_matches(".csv").replace(['/', '\\'], "_");
-            tau.save(dir.join(format!("{stem}_stress.svg")))?;
+            files.push(ReportFile::new(format!("{stem}_stress.svg"), tau.to_svg()));
             let dil = Chart::new(title, "shear displacement (mm)", "platen rise (mm)")
                 .series(Series::line("recording", pts(&c.recording.u_mm, &c.recording.v_mm)))
                 .series(Series::dashed("base model", pts(&c.base.u_mm, &c.base.v_mm)))
@@ -252,8 +253,8 @@ impl Diagnosis {
                     format!("final ({})", self.missing_physics),
                     pts(&c.improved.u_mm, &c.improved.v_mm),
                 ));
-            dil.save(dir.join(format!("{stem}_dilation.svg")))?;
+            files.push(ReportFile::new(format!("{stem}_dilation.svg"), dil.to_svg()));
         }
-        Ok(())
+        files
     }
 }

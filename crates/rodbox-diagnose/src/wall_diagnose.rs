@@ -59,10 +59,9 @@ use crate::wall_recording::{
 use rayon::prelude::*;
 use rodbox_plot::{Chart, Series};
 use rodbox_scenarios::wall::{self, WallMode, WallTestSpec};
-use rodbox_scenarios::Control;
+use rodbox_scenarios::{Control, ReportFile};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -805,12 +804,12 @@ impl WallDiagnosis {
         s
     }
 
-    /// Writes `diagnosis.json`, `diagnosis.md` and one overlay `<name>_k.svg` per recording
-    /// (K against the wall displacement: the recording and every base realisation) into `dir`.
-    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
-        std::fs::create_dir_all(dir)?;
-        std::fs::write(dir.join("diagnosis.json"), serde_json::to_string_pretty(self).map_err(std::io::Error::other)?)?;
-        std::fs::write(dir.join("diagnosis.md"), self.to_markdown())?;
+    /// The report files besides `diagnosis.json` (the value itself, which the caller writes):
+    /// `diagnosis.md` and one overlay `<name>_k.svg` per recording (K against the wall
+    /// displacement: the recording, every base realisation and the final model). Nothing is
+    /// written here; the binary writes them.
+    pub fn report(&self) -> Vec<ReportFile> {
+        let mut files = vec![ReportFile::new("diagnosis.md", self.to_markdown())];
         for c in &self.curves {
             let pts = |w: &WallCurve| -> Vec<(f64, f64)> { w.u_mm.iter().copied().zip(w.k.iter().copied()).collect() };
             let mut chart = Chart::new(
@@ -830,8 +829,8 @@ impl WallDiagnosis {
                 ));
             }
             let stem = c.name.trim_end_matches(".csv").replace(['/', '\\'], "_");
-            chart.save(dir.join(format!("{stem}_k.svg")))?;
+            files.push(ReportFile::new(format!("{stem}_k.svg"), chart.to_svg()));
         }
-        Ok(())
+        files
     }
 }

@@ -112,15 +112,12 @@ fn own_recording_on_another_packing_matches_everywhere() {
     }
     let md = d.to_markdown();
     assert!(md.contains(" mm") && md.contains("not_diagnosed"), "{md}");
-    let dir = std::env::temp_dir().join(format!("rodbox_wall_diag_{}", std::process::id()));
-    d.write(&dir).unwrap();
-    for f in ["diagnosis.json", "diagnosis.md", "wall_clean_k.svg", "wall_k_x1.3_k.svg"] {
-        assert!(dir.join(f).exists(), "{f} not written");
+    let files = d.report();
+    for f in ["diagnosis.md", "wall_clean_k.svg", "wall_k_x1.3_k.svg"] {
+        assert!(files.iter().any(|r| r.name == f && !r.text.is_empty()), "{f} not in the report");
     }
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("diagnosis.json")).unwrap()).unwrap();
+    let json = serde_json::to_value(d).unwrap();
     assert_eq!(json["missing_physics"], "not_diagnosed");
-    let _ = std::fs::remove_dir_all(&dir);
     eprintln!("timings: recording {:.1} s, diagnosis {:.1} s", fx.seconds[0], fx.seconds[1]);
 }
 
