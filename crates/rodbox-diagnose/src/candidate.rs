@@ -443,28 +443,39 @@ mod tests {
             };
             let wall_rig = apply_wall_rig(&mut wall, &p);
             let law = &shear.model.material.contact;
-            match c {
-                Candidate::Cohesion => assert!(matches!(law.cohesion, Coh::ConstantPull { f0 } if f0 == m)),
-                Candidate::RollingResistance => assert!(matches!(law.rolling, Rol::Linear { mu_r } if mu_r == m)),
-                Candidate::WallFriction => assert_eq!((shear.wall_friction, wall.wall_friction), (m, m)),
+            // each arm checks the specs and says whether the wall rig carries the magnitude
+            let wall_carries = match c {
+                Candidate::Cohesion => {
+                    assert!(matches!(law.cohesion, Coh::ConstantPull { f0 } if f0 == m));
+                    true
+                }
+                Candidate::RollingResistance => {
+                    assert!(matches!(law.rolling, Rol::Linear { mu_r } if mu_r == m));
+                    true
+                }
+                Candidate::WallFriction => {
+                    assert_eq!((shear.wall_friction, wall.wall_friction), (m, m));
+                    true
+                }
                 Candidate::EndFriction => {
                     let e = shear.end_friction.expect("end friction on the direct shear rig");
                     assert_eq!(e.mu * e.lateral_ratio, m);
-                    assert!(wall_rig.is_err(), "the wall rig has no rod ends to carry it");
+                    false // the wall rig has no rod ends on side plates
                 }
                 Candidate::HertzContact => {
                     let NormalSpec::Hertz { kn: k, overlap_ref, .. } = law.normal else {
                         panic!("not Hertz: {:?}", law.normal)
                     };
-                    assert_eq!(k, kn);
-                    assert!((k * overlap_ref - m).abs() < 1e-9 * m, "F_ref = kn·overlap_ref");
+                    assert!(k == kn && (k * overlap_ref - m).abs() < 1e-9 * m, "F_ref = kn·overlap_ref");
+                    true
                 }
                 // the direct shear packing realisation draws the diameters (tests/diagnose.rs)
                 Candidate::SizeDispersion => {
-                    assert!(matches!(wall.packing, BackfillPacking::Random { dispersion, .. } if dispersion == m))
+                    assert!(matches!(wall.packing, BackfillPacking::Random { dispersion, .. } if dispersion == m));
+                    true
                 }
-            }
-            assert!(wall_rig.is_ok() || c == Candidate::EndFriction, "{}: {wall_rig:?}", c.name());
+            };
+            assert_eq!(wall_rig.is_ok(), wall_carries, "{}: the wall rig says {wall_rig:?}", c.name());
         }
     }
 

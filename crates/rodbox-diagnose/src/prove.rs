@@ -267,7 +267,8 @@ impl ProveConfig {
         cfg.diagnose.rate_check = false;
         cfg.normal_stresses_kpa = vec![27.24, 108.96];
         cfg.shear_mm = 2.0;
-        cfg.cases = vec![Hidden::Effect(Candidate::Cohesion), Hidden::Effect(Candidate::RollingResistance), Hidden::None];
+        cfg.cases =
+            vec![Hidden::Effect(Candidate::Cohesion), Hidden::Effect(Candidate::RollingResistance), Hidden::None];
         cfg
     }
 }

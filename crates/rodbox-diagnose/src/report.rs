@@ -2,8 +2,8 @@
 
 use crate::diagnose::{Diagnosis, RegionResidual};
 use rodbox_plot::{Chart, Series};
-use std::fmt::Write as _;
 use rodbox_scenarios::ReportFile;
+use std::fmt::Write as _;
 
 fn table(out: &mut String, rows: &[RegionResidual]) {
     out.push_str("| curve | σ_n (kPa) | set | region | recording | simulation | difference | sd | z |\n");

@@ -19,9 +19,9 @@ pub fn read_folder(dir: &Path) -> Vec<CaseInput> {
             let text = std::fs::read_to_string(p).expect("recording");
             let recording = parse_recording(&text, &name, None, &[]).expect("recording");
             let q = dir.join(format!("settled_positions_{name}"));
-            let packing = q.exists().then(|| {
-                rodbox_packing::parse_csv(&std::fs::read_to_string(&q).expect("packing")).expect("packing")
-            });
+            let packing = q
+                .exists()
+                .then(|| rodbox_packing::parse_csv(&std::fs::read_to_string(&q).expect("packing")).expect("packing"));
             CaseInput { recording, packing }
         })
         .collect()
