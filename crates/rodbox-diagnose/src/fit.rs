@@ -144,8 +144,14 @@ impl Fitter<'_> {
             })
             .collect();
         let mut evals = self.sc.losses(self.fit_idx, &pts)?;
-        self.extend_mu(cand, pb, &grid, &mut evals)?;
-        self.add_vertices(cand, pb, &grid, &mut evals)?;
+        if let Some(step) = mu_step(&cfg.mu_factors) {
+            for _ in 0..cfg.mu_extend {
+                if !self.run_at_magnitudes(cand, pb, &grid, &mut evals, |at| edge_mu(at, step, cfg.mu_range))? {
+                    break;
+                }
+            }
+        }
+        self.run_at_magnitudes(cand, pb, &grid, &mut evals, vertex_mu)?;
         let mut prof: Vec<(f64, f64)> = Vec::new();
         let mut mu_at: Vec<(f64, f64)> = Vec::new();
         for &m in &grid {
@@ -172,67 +178,6 @@ impl Fitter<'_> {
         let (mbest, _, _) = profile_interval(prof.clone(), &[], self.dof(), cfg.interval_delta_chi2);
         let pc = Params { mu: mu_of(mbest), ..pb }.with(cand, mbest);
         self.score(cand, pc, prof, Vec::new(), mu_at)
-    }
-
-    /// The base μ absorbed part of the missing effect, so the μ that goes with a magnitude may
-    /// lie outside the factors around it: where the best μ of a magnitude is at an edge of the
-    /// evaluated μ, that side is extended by the factor step (up to `mu_extend` rounds, within
-    /// `mu_range`), so the profile brackets its μ instead of clamping to the edge.
-    fn extend_mu(
-        &self,
-        cand: Candidate,
-        pb: Params,
-        grid: &[f64],
-        evals: &mut Vec<(Params, f64)>,
-    ) -> Result<(), DiagnoseError> {
-        let cfg = self.cfg;
-        if cfg.mu_factors.len() < 2 {
-            return Ok(());
-        }
-        let step = (cfg.mu_factors.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-            / cfg.mu_factors.iter().cloned().fold(f64::INFINITY, f64::min))
-        .powf(1.0 / (cfg.mu_factors.len() - 1) as f64);
-        for _ in 0..cfg.mu_extend {
-            let ran = self.run_at_magnitudes(cand, pb, grid, evals, |at| {
-                let best = at.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).expect("grid");
-                let lo = at.iter().map(|a| a.0).fold(f64::INFINITY, f64::min);
-                let hi = at.iter().map(|a| a.0).fold(f64::NEG_INFINITY, f64::max);
-                let next = if best.0 >= hi {
-                    hi * step
-                } else if best.0 <= lo {
-                    lo / step
-                } else {
-                    return None;
-                };
-                (next >= cfg.mu_range[0] && next <= cfg.mu_range[1]).then_some(next)
-            })?;
-            if !ran {
-                break;
-            }
-        }
-        Ok(())
-    }
-
-    /// Profile over μ: at each magnitude, the vertex of a parabola through the losses at the μ
-    /// factors is run too (where it is not one of them), so that μ does not stay pinned to a
-    /// factor grid that may miss the truth; the profile is the best evaluated point at each
-    /// magnitude. The vertex is only a proposal: the loss is rugged in μ (a peak that moves jumps
-    /// the features), and a full proof's rolling-resistance case had a vertex of loss 0 predicted
-    /// at μ_r 0.1 where every run there was above 450, which sent the refinement to a compensating
-    /// pair at loss 62 while the truth (loss 3.8) sat next to a grid point of loss 35.
-    fn add_vertices(
-        &self,
-        cand: Candidate,
-        pb: Params,
-        grid: &[f64],
-        evals: &mut Vec<(Params, f64)>,
-    ) -> Result<(), DiagnoseError> {
-        self.run_at_magnitudes(cand, pb, grid, evals, |at| {
-            let (mu_s, _) = parabola_min(at);
-            let known = at.iter().any(|(mu, _)| (mu - mu_s).abs() <= 1e-3 * mu.abs());
-            (mu_s.is_finite() && !known).then_some(mu_s)
-        })?;
-        Ok(())
     }
 
     /// Runs, at each magnitude `m` of `grid` in order, the μ that `propose` picks from the
@@ -308,6 +253,48 @@ impl Fitter<'_> {
 }
 
 /// The evaluated (μ, loss) of `cand` at magnitude `m`.
+/// The factor between neighbouring μ factors (their geometric step); None for fewer than two.
+fn mu_step(mu_factors: &[f64]) -> Option<f64> {
+    if mu_factors.len() < 2 {
+        return None;
+    }
+    let hi = mu_factors.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let lo = mu_factors.iter().cloned().fold(f64::INFINITY, f64::min);
+    Some((hi / lo).powf(1.0 / (mu_factors.len() - 1) as f64))
+}
+
+/// The base μ absorbed part of the missing effect, so the μ that goes with a magnitude may lie
+/// outside the factors around it: where the best μ of a magnitude's evaluated (μ, loss) pairs
+/// `at` is at an edge of them, that side is extended by the factor `step` (within `mu_range`;
+/// `fit` runs up to `mu_extend` rounds), so the profile brackets its μ instead of clamping to the
+/// edge. None where the best μ is inside, or the next one outside `mu_range`.
+fn edge_mu(at: &[(f64, f64)], step: f64, mu_range: [f64; 2]) -> Option<f64> {
+    let best = at.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).expect("grid");
+    let lo = at.iter().map(|a| a.0).fold(f64::INFINITY, f64::min);
+    let hi = at.iter().map(|a| a.0).fold(f64::NEG_INFINITY, f64::max);
+    let next = if best.0 >= hi {
+        hi * step
+    } else if best.0 <= lo {
+        lo / step
+    } else {
+        return None;
+    };
+    (next >= mu_range[0] && next <= mu_range[1]).then_some(next)
+}
+
+/// Profile over μ: at each magnitude, the vertex of a parabola through the losses at the μ
+/// factors (`at`) is run too (where it is not one of them), so that μ does not stay pinned to a
+/// factor grid that may miss the truth; the profile is the best evaluated point at each
+/// magnitude. The vertex is only a proposal: the loss is rugged in μ (a peak that moves jumps the
+/// features), and a full proof's rolling-resistance case had a vertex of loss 0 predicted at μ_r
+/// 0.1 where every run there was above 450, which sent the refinement to a compensating pair at
+/// loss 62 while the truth (loss 3.8) sat next to a grid point of loss 35.
+fn vertex_mu(at: &[(f64, f64)]) -> Option<f64> {
+    let (mu_s, _) = parabola_min(at);
+    let known = at.iter().any(|(mu, _)| (mu - mu_s).abs() <= 1e-3 * mu.abs());
+    (mu_s.is_finite() && !known).then_some(mu_s)
+}
+
 fn at_magnitude(cand: Candidate, evals: &[(Params, f64)], m: f64) -> Vec<(f64, f64)> {
     evals.iter().filter(|(p, _)| (cand.magnitude(p) - m).abs() < 1e-12).map(|(p, l)| (p.mu, *l)).collect()
 }
@@ -323,4 +310,31 @@ pub(crate) fn base_score(
     let n_fitted: usize = fit_idx.iter().map(|&c| crate::evaluate::count_of(&z_all[c])).sum();
     let fitted_loss: f64 = fit_idx.iter().map(|&c| loss_of(&z_all[c])).sum();
     Ok((BaseScore { z_all, fitted_loss, n_fitted }, curves))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mu_is_extended_at_the_edge_it_is_best_at() {
+        assert_eq!(mu_step(&[0.8]), None);
+        let step = mu_step(&[0.75, 0.95, 1.15]).unwrap();
+        assert_eq!(step, (1.15f64 / 0.75).powf(0.5));
+        let range = [0.1, 1.0];
+        // best at the upper edge, at the lower edge, inside
+        assert_eq!(edge_mu(&[(0.3, 5.0), (0.4, 1.0)], step, range), Some(0.4 * step));
+        assert_eq!(edge_mu(&[(0.3, 1.0), (0.4, 5.0)], step, range), Some(0.3 / step));
+        assert_eq!(edge_mu(&[(0.3, 5.0), (0.35, 1.0), (0.4, 5.0)], step, range), None);
+        // not beyond the search range
+        assert_eq!(edge_mu(&[(0.8, 5.0), (0.9, 1.0)], step, range), None);
+    }
+
+    #[test]
+    fn a_vertex_is_proposed_only_where_it_is_new() {
+        let at = [(0.3, 2.0), (0.4, 1.0), (0.5, 2.0)];
+        assert_eq!(vertex_mu(&at), None, "the vertex is an evaluated μ");
+        let v = vertex_mu(&[(0.3, 3.0), (0.4, 1.0), (0.5, 2.0)]).unwrap();
+        assert!(v > 0.4 && v < 0.5, "{v}");
+    }
 }
