@@ -74,7 +74,7 @@ fn read_text(p: &Path) -> Result<String, DiagnosisInputError> {
 
 /// Reads the recordings of a direct shear diagnosis (and, for each, an optional packing CSV
 /// `x_m,y_m,radius_m`, e.g. the settled positions) into the inputs of
-/// [`rodbox_diagnose::diagnose`]. `normal_stress_kpa` applies to every recording (None: from the
+/// [`rodbox_diagnose::diagnose()`]. `normal_stress_kpa` applies to every recording (None: from the
 /// file names `sigma_<Pa>.csv`); `columns` are `quantity=HEADER` overrides.
 pub fn read_diagnosis_cases(
     recordings: &[std::path::PathBuf],

@@ -2,7 +2,7 @@
 //!
 //! The native half of the `rodbox` Python package (`rodbox._native`). It is deliberately thin:
 //! every function takes JSON text, runs one of the library entry points the CLI runs
-//! ([`Scenario::run`], [`rodbox::study_run::run_study`], [`rodbox_diagnose::diagnose`] /
+//! ([`Scenario::run`], [`rodbox::study_run::run_study`], [`rodbox_diagnose::diagnose()`] /
 //! [`rodbox_diagnose::diagnose_wall`]) and returns the JSON the CLI would write. The pure-Python
 //! package (`python/rodbox/`) turns that JSON into result objects and numpy arrays, so the
 //! conversion code lives where numpy and pandas are, and the numbers a Python user sees are the

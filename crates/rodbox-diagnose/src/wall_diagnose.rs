@@ -45,7 +45,8 @@
 //!    says why.
 //!
 //! The report is `diagnosis.json`, `diagnosis.md` and one SVG overlay of K against the wall
-//! displacement per recording, with the final model where one was fitted ([`WallDiagnosis::write`]).
+//! displacement per recording, with the final model where one was fitted
+//! ([`WallDiagnosis::report`] makes the Markdown and the SVGs; the binary writes the files).
 
 pub use crate::wall_model::{branch_features, WallBranch, WallCurve, WallDiagnoseConfig, WallHoldout};
 
