@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""The real workload against LAMMPS: the retaining-wall test of ../shared/peers/lammps/wall.in.
+"""The real workload against LAMMPS: the retaining-wall test of benches/peer/wall.in (a copy of
+../shared/peers/lammps/wall.in).
 
     benches/peer/wall.py [--pairs N] [--modes active,passive] [--rodbox PATH] [--lammps-input F]
                          [--out DIR] [--json FILE]
@@ -115,7 +116,7 @@ def main():
     ap.add_argument("--pairs", type=int, default=3)
     ap.add_argument("--modes", default="active,passive")
     ap.add_argument("--rodbox", type=Path, default=ROOT / "target/release/rodbox")
-    ap.add_argument("--lammps-input", type=Path, default=(ROOT / "../shared/peers/lammps/wall.in").resolve())
+    ap.add_argument("--lammps-input", type=Path, default=ROOT / "benches/peer/wall.in")
     ap.add_argument("--out", type=Path, default=None, help="keep the runs' files here (default: a temp folder)")
     ap.add_argument("--json", type=Path, default=None, help="also write every row as JSON here")
     args = ap.parse_args()

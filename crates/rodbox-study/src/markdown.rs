@@ -6,7 +6,8 @@ fn f3(v: Option<f64>) -> String {
     v.map_or("-".into(), |x| format!("{x:.3}"))
 }
 
-fn with_ci(v: Option<f64>, ci: Option<(f64, f64)>) -> String {
+/// A value with its 95 % interval (3 decimals), the value alone without one, `-` when missing.
+pub(crate) fn with_ci(v: Option<f64>, ci: Option<(f64, f64)>) -> String {
     match (v, ci) {
         (Some(v), Some((lo, hi))) => format!("{v:.3} [{lo:.3}, {hi:.3}]"),
         (Some(v), None) => format!("{v:.3}"),

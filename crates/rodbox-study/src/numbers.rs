@@ -200,11 +200,7 @@ pub fn summarise<S: Studied>(
 }
 
 fn cell(n: &Number) -> String {
-    match (n.value, n.ci95) {
-        (Some(v), Some((lo, hi))) => format!("{v:.3} [{lo:.3}, {hi:.3}]"),
-        (Some(v), None) => format!("{v:.3}"),
-        _ => "-".into(),
-    }
+    crate::markdown::with_ci(n.value, n.ci95)
 }
 
 /// A markdown table of `rows` with the columns `head` (then one per number).

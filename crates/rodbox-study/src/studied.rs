@@ -99,6 +99,23 @@ fn vary_diameter(diameter: &mut Real, columns: &mut usize, layers: &mut usize, v
     *diameter = d;
 }
 
+/// What a parameter changes in any backfill of `columns` × `layers` rods of diameter `diameter`:
+/// its contact law, or its rod diameter (with the box or the rod count kept, by `domain`); the
+/// time step is then rescaled per run from its own masses and stiffnesses.
+fn vary_backfill(
+    model: &mut SimSpec,
+    (diameter, columns, layers): (&mut Real, &mut usize, &mut usize),
+    parameter: Parameter,
+    value: Real,
+    domain: Domain,
+) {
+    vary_contact(model, parameter, value);
+    if parameter == Parameter::DiameterMm {
+        vary_diameter(diameter, columns, layers, value, domain);
+    }
+    model.dt = None;
+}
+
 impl StudyReport for StudyOutput {
     fn planned(&self) -> usize {
         self.planned
@@ -121,15 +138,17 @@ impl Studied for WallTestSpec {
     fn vary(&self, parameter: Parameter, value: Real, domain: Domain) -> Self {
         let mut base = self.clone();
         base.mode = WallMode::Both;
-        vary_contact(&mut base.model, parameter, value);
+        vary_backfill(
+            &mut base.model,
+            (&mut base.diameter, &mut base.columns, &mut base.layers),
+            parameter,
+            value,
+            domain,
+        );
         if parameter == Parameter::FrictionDeg {
             // as in the paper's Fig. 6, Coulomb is evaluated with the interior friction angle
             base.theory.phi_deg = value;
         }
-        if parameter == Parameter::DiameterMm {
-            vary_diameter(&mut base.diameter, &mut base.columns, &mut base.layers, value, domain);
-        }
-        base.model.dt = None; // rescaled per run from its own masses and stiffnesses
         base
     }
     fn packing(&self) -> &BackfillPacking {
@@ -206,11 +225,13 @@ impl Studied for BiaxialSpec {
 
     fn vary(&self, parameter: Parameter, value: Real, domain: Domain) -> Self {
         let mut base = self.clone();
-        vary_contact(&mut base.model, parameter, value);
-        if parameter == Parameter::DiameterMm {
-            vary_diameter(&mut base.diameter, &mut base.columns, &mut base.layers, value, domain);
-        }
-        base.model.dt = None; // rescaled per run from its own masses and stiffnesses
+        vary_backfill(
+            &mut base.model,
+            (&mut base.diameter, &mut base.columns, &mut base.layers),
+            parameter,
+            value,
+            domain,
+        );
         base
     }
     fn packing(&self) -> &BackfillPacking {
