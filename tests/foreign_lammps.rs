@@ -48,3 +48,42 @@ fn a_lammps_null_is_not_named_and_mu_stays_near_the_truth() {
     assert_eq!(shift["scenario_within"], true, "μ left the truth out: {shift}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `rodbox prove --foreign lammps --wall --quick`: both branches of a LAMMPS wall null (the
+/// shared `wall.in`, its lattice jittered), written as positive displacement magnitudes with an
+/// averaging, quantising instrument, with their branches declared: `none`, K0 inside the
+/// realisations' scatter, and the recordings kept.
+#[test]
+fn a_lammps_wall_null_is_not_named() {
+    if !have_lmp() {
+        return;
+    }
+    let out: PathBuf = std::env::temp_dir().join(format!("rodbox-foreign-wall-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = Command::new(env!("CARGO_BIN_EXE_rodbox"))
+        .args(["prove", "--foreign", "lammps", "--wall", "--quick", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    let js: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("prove.json")).unwrap()).unwrap();
+    let cases = js["cases"].as_array().expect("cases");
+    assert_eq!((cases.len(), &cases[0]["truth"]), (1, &serde_json::json!("none")), "{js}");
+    assert_eq!(cases[0]["named"], "none", "a LAMMPS wall null was named: {stdout}");
+    let dir = out.join("lammps/case_1");
+    for f in ["active.csv", "passive.csv", "lammps/rec_passive.csv", "lammps/done_active.txt"] {
+        assert!(dir.join(f).exists(), "{} missing", dir.join(f).display());
+    }
+    // the at-rest state is compared like with like: K0 of both recordings within 2 sd
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("case_1/diagnosis.json")).unwrap()).unwrap();
+    let k0: Vec<&serde_json::Value> =
+        d["residuals"].as_array().unwrap().iter().filter(|r| r["region"] == "k0").collect();
+    assert_eq!(k0.len(), 2, "{}", d["residuals"]);
+    for r in k0 {
+        assert!(r["z"].as_f64().unwrap().abs() < 2.0, "K0 off: {r}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

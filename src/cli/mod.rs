@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod common;
 pub mod diagnose;
+pub mod foreign;
 pub mod paper;
 pub mod run;
 pub mod study;

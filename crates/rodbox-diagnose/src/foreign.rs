@@ -423,10 +423,6 @@ pub fn prove_foreign(
 ) -> Result<ProveReport, DiagnoseError> {
     let t0 = Instant::now();
     let plan = plan_cases(cfg)?;
-    let mut labels = vec!["none".to_string()];
-    labels.extend(crate::Candidate::all().into_iter().map(|c| c.name().to_string()));
-    labels.push("rate".into());
-    let mut confusion = vec![vec![0; labels.len()]; labels.len()];
     let (mut cases, mut diagnoses) = (Vec::new(), Vec::new());
     for (i, case) in plan.iter().enumerate() {
         ctl.report(i as f64 / plan.len() as f64, &format!("foreign case {} ({})", case.case, case.effect.name()));
@@ -435,26 +431,10 @@ pub fn prove_foreign(
         code.keep(case, &made)?;
         let sub = Control { cancel: ctl.cancel.clone(), progress: None, observer: None };
         let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
-        let row = ProveCase::scored(case.case - 1, case.effect.name(), case.truth, &d);
-        let ri = labels.iter().position(|l| *l == row.truth).unwrap_or(0);
-        let ci = labels.iter().position(|l| *l == row.named).unwrap_or(0);
-        confusion[ri][ci] += 1;
-        cases.push(row);
+        cases.push(ProveCase::scored(case.case - 1, case.effect.name(), case.truth, &d));
         diagnoses.push(d);
     }
-    let n = cases.len().max(1) as f64;
-    let right = cases.iter().filter(|c| c.truth == c.named).count() as f64;
-    let in_set = cases.iter().filter(|c| c.consistent_set.contains(&c.truth)).count() as f64;
-    let set_size = cases.iter().map(|c| c.consistent_set.len()).sum::<usize>() as f64 / n;
-    Ok(ProveReport {
-        set_accuracy: [in_set / n, set_size],
-        accuracy: right / n,
-        cases,
-        labels,
-        confusion,
-        wall_s: t0.elapsed().as_secs_f64(),
-        diagnoses,
-    })
+    Ok(ProveReport::tally(crate::prove::direct_shear_labels(), cases, diagnoses, t0.elapsed().as_secs_f64()))
 }
 
 #[cfg(test)]

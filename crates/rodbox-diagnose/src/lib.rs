@@ -85,6 +85,7 @@ mod evaluate;
 pub mod features;
 mod fit;
 pub mod foreign;
+pub mod foreign_wall;
 pub mod model_form;
 pub mod optimise;
 pub mod prove;
@@ -102,6 +103,7 @@ pub use diagnose::{diagnose, Diagnosis};
 pub use error::DiagnoseError;
 pub use features::{feature_sd, features, quantum, Features, Instrument, FEATURE_NAMES, FEATURE_UNITS, NF};
 pub use foreign::{lammps_rig, prove_foreign, ForeignConfig, ForeignEffect};
+pub use foreign_wall::{prove_foreign_wall, WallForeignConfig};
 pub use prove::{prove, Hidden, ProveConfig, ProveReport};
 pub use recording::{normal_stress_from_name, parse_recording, Recording, RecordingError};
 pub use wall_diagnose::{

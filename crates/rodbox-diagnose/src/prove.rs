@@ -179,7 +179,23 @@ impl ProveCase {
     /// scored from its diagnosis: the named effect, the accepted candidate's magnitude and
     /// interval, and whether the interval holds the truth when the right effect was named.
     pub fn scored(k: usize, truth_name: &str, truth: Option<f64>, d: &crate::diagnose::Diagnosis) -> ProveCase {
-        let acc = d.candidates.iter().find(|c| c.accepted);
+        let heldout = [d.errors.heldout_before, d.errors.heldout_after];
+        Self::from_verdict(k, truth_name, truth, &d.missing_physics, &d.candidates, heldout, &d.also_consistent_with)
+    }
+
+    /// The row of case `k` (from 0) from the parts of any diagnosis's verdict: what it named, its
+    /// candidates (the accepted one gives the magnitude and interval; the best one its
+    /// indistinguishable rivals), the held-out loss before and after, and the equally consistent.
+    pub fn from_verdict(
+        k: usize,
+        truth_name: &str,
+        truth: Option<f64>,
+        named: &str,
+        candidates: &[crate::accept::CandidateResult],
+        heldout: [f64; 2],
+        also: &[crate::accept::AlsoConsistent],
+    ) -> ProveCase {
+        let acc = candidates.iter().find(|c| c.accepted);
         let within = match (truth, acc) {
             (Some(t), Some(c)) if c.name == truth_name => Some(t >= c.interval[0] && t <= c.interval[1]),
             _ => None,
@@ -188,26 +204,24 @@ impl ProveCase {
             case: k + 1,
             truth: truth_name.into(),
             true_value: truth,
-            named: d.missing_physics.clone(),
+            named: named.to_string(),
             recovered: acc.map(|c| c.value),
             interval: acc.map(|c| c.interval),
             within_interval: within,
-            heldout: [d.errors.heldout_before, d.errors.heldout_after],
-            indistinguishable_from: d
-                .candidates
+            heldout,
+            indistinguishable_from: candidates
                 .first()
                 .map(|c| c.indistinguishable_from.iter().map(|o| o.name.clone()).collect())
                 .unwrap_or_default(),
-            consistent_set: std::iter::once(d.missing_physics.clone())
-                .chain(d.also_consistent_with.iter().map(|a| a.name.clone()))
-                .collect(),
+            consistent_set: std::iter::once(named.to_string()).chain(also.iter().map(|a| a.name.clone())).collect(),
         }
     }
 }
 
-/// The proof's report.
+/// The proof's report, with the diagnoses `D` of its cases (a direct shear [`crate::Diagnosis`]
+/// by default, a [`crate::WallDiagnosis`] for the wall proof).
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct ProveReport {
+pub struct ProveReport<D = crate::Diagnosis> {
     /// The cases.
     pub cases: Vec<ProveCase>,
     /// Labels of the confusion matrix (rows: truth, columns: named).
@@ -224,7 +238,7 @@ pub struct ProveReport {
     pub wall_s: f64,
     /// The diagnoses, in case order (not serialised; for reports).
     #[serde(skip)]
-    pub diagnoses: Vec<crate::Diagnosis>,
+    pub diagnoses: Vec<D>,
 }
 
 /// Adds the recording noise of the issue (and of the LAMMPS example) to one column.
@@ -290,10 +304,6 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
     let (disks, width, split) = scen.geometry()?;
     let rig = Rig { width, split, shear_mm: cfg.shear_mm };
     let mu = scen.model.material.contact.mu();
-    let mut labels = vec!["none".to_string()];
-    labels.extend(crate::Candidate::all().into_iter().map(|c| c.name().to_string()));
-    labels.push("rate".into());
-    let mut confusion = vec![vec![0; labels.len()]; labels.len()];
     let mut cases = Vec::new();
     let mut diagnoses = Vec::new();
     for (k, &hidden) in cfg.cases.iter().enumerate() {
@@ -342,29 +352,53 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
         }
         ctl.report(k as f64 / cfg.cases.len() as f64, &format!("prove case {}", k + 1));
         let d = diagnose(&cfg.diagnose, &inputs, &sub)?;
-        let row = ProveCase::scored(k, hidden.name(), truth, &d);
-        let ri = labels.iter().position(|l| l == hidden.name()).unwrap_or(0);
-        let ci = labels.iter().position(|l| *l == row.named).unwrap_or(0);
-        confusion[ri][ci] += 1;
-        cases.push(row);
+        cases.push(ProveCase::scored(k, hidden.name(), truth, &d));
         diagnoses.push(d);
     }
-    let right = cases.iter().filter(|c| c.truth == c.named).count();
-    let in_set = cases.iter().filter(|c| c.consistent_set.contains(&c.truth)).count();
-    let set_size = cases.iter().map(|c| c.consistent_set.len()).sum::<usize>() as f64 / cases.len().max(1) as f64;
     ctl.report(1.0, "done");
-    Ok(ProveReport {
-        set_accuracy: [in_set as f64 / cases.len().max(1) as f64, set_size],
-        accuracy: right as f64 / cases.len().max(1) as f64,
-        cases,
-        labels,
-        confusion,
-        wall_s: t0.elapsed().as_secs_f64(),
-        diagnoses,
-    })
+    Ok(ProveReport::tally(direct_shear_labels(), cases, diagnoses, t0.elapsed().as_secs_f64()))
 }
 
-impl ProveReport {
+/// The confusion matrix's labels of a direct shear proof: none, every candidate, rate.
+pub(crate) fn direct_shear_labels() -> Vec<String> {
+    let mut labels = vec!["none".to_string()];
+    labels.extend(crate::Candidate::all().into_iter().map(|c| c.name().to_string()));
+    labels.push("rate".into());
+    labels
+}
+
+impl<D> ProveReport<D> {
+    /// The report of scored `cases` (with their `diagnoses`, in the same order): the confusion
+    /// matrix over `labels` (a truth or verdict not among them is added), the fraction named
+    /// right, and the verdict sets' hit rate and mean size.
+    pub fn tally(mut labels: Vec<String>, cases: Vec<ProveCase>, diagnoses: Vec<D>, wall_s: f64) -> Self {
+        for c in &cases {
+            for l in [&c.truth, &c.named] {
+                if !labels.contains(l) {
+                    labels.push(l.clone());
+                }
+            }
+        }
+        let at = |l: &String| labels.iter().position(|x| x == l).unwrap_or(0);
+        let mut confusion = vec![vec![0; labels.len()]; labels.len()];
+        for c in &cases {
+            confusion[at(&c.truth)][at(&c.named)] += 1;
+        }
+        let n = cases.len().max(1) as f64;
+        let right = cases.iter().filter(|c| c.truth == c.named).count() as f64;
+        let in_set = cases.iter().filter(|c| c.consistent_set.contains(&c.truth)).count() as f64;
+        let set_size = cases.iter().map(|c| c.consistent_set.len()).sum::<usize>() as f64 / n;
+        ProveReport {
+            set_accuracy: [in_set / n, set_size],
+            accuracy: right / n,
+            cases,
+            labels,
+            confusion,
+            wall_s,
+            diagnoses,
+        }
+    }
+
     /// Markdown: confusion matrix and recovered-vs-true table.
     pub fn to_markdown(&self) -> String {
         let mut s = format!("# rodbox prove\n\n{} cases, accuracy {:.0} % (named effect right), {:.0} s; the truth is in the verdict set (named + equally consistent) in {:.0} % of the cases, mean set size {:.2}.\n\n## Confusion matrix (rows: truth, columns: named)\n\n| truth \\ named | {} |\n|---|{}\n", self.cases.len(), 100.0 * self.accuracy, self.wall_s, 100.0 * self.set_accuracy[0], self.set_accuracy[1], self.labels.join(" | "), "---|".repeat(self.labels.len()));

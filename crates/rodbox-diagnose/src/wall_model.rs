@@ -301,10 +301,68 @@ pub fn wall_spec_with(base: &WallTestSpec, p: &Params) -> Result<WallTestSpec, D
     apply_wall_rig(&mut s, p).map_err(DiagnoseError::Input)?;
     s.active_speed_m_per_s *= p.speed_factor;
     s.passive_speed_m_per_s *= p.speed_factor;
+    keep_stable(base, &mut s);
     Ok(s)
+}
+
+/// Where the scenario fixes dt (a peer code's script) and candidate `s` is stiffer than `base` (a
+/// Hertz law stiffens beyond its reference force), shrinks dt by the square root of the stiffness
+/// bounds' ratio (the stable step scales as 1/√k: see `World::critical_dt`) and lengthens the
+/// settling script and the at-rest window by its inverse, so that the candidate settles for the
+/// same physical time and runs stable instead of being refused.
+fn keep_stable(base: &WallTestSpec, s: &mut WallTestSpec) {
+    use rodbox_contact::{ContactLaw, ContactModel};
+    let Some(dt) = s.model.dt else { return };
+    let bound = |spec| {
+        let l = ContactLaw::new(spec);
+        (l.normal_stiffness() + l.shear_stiffness()).max(4.0 * l.shear_stiffness())
+    };
+    let ratio = bound(&base.model.material.contact) / bound(&s.model.material.contact);
+    if ratio.is_nan() || ratio >= 1.0 {
+        return;
+    }
+    let f = ratio.sqrt();
+    s.model.dt = Some(dt * f);
+    let longer = |n: u64| (n as f64 / f).ceil() as u64;
+    if let wall::SettleProtocol::FixedSteps { drag_steps, free_steps, .. } = &mut s.settle {
+        *drag_steps = longer(*drag_steps);
+        *free_steps = longer(*free_steps);
+    }
+    s.rest_window_steps = longer(s.rest_window_steps);
 }
 
 /// Whether the wall rig models candidate `c` on this scenario ([`Candidate::wall_support`]).
 pub fn wall_supports(spec: &WallTestSpec, c: Candidate) -> Result<(), &'static str> {
     c.wall_support(spec)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stiffer_candidate_gets_a_stable_dt_and_the_same_settling_time() {
+        let base = crate::foreign_wall::lammps_wall_rig().unwrap();
+        let p0 = Params::base(base.model.material.contact.mu(), 0.0);
+        // a linear candidate keeps the script as it is
+        let wf = wall_spec_with(&base, &p0.with(Candidate::WallFriction, 0.3)).unwrap();
+        assert_eq!(
+            (wf.model.dt, wf.settle, wf.rest_window_steps),
+            (base.model.dt, base.settle, base.rest_window_steps)
+        );
+        // a Hertz law with a low reference force is stiffer at its largest overlap
+        let hz = wall_spec_with(&base, &p0.with(Candidate::HertzContact, 3.0)).unwrap();
+        let (dt0, dt1) = (base.model.dt.unwrap(), hz.model.dt.unwrap());
+        assert!(dt1 < dt0, "{dt1} vs {dt0}");
+        let (
+            wall::SettleProtocol::FixedSteps { drag_steps: a, .. },
+            wall::SettleProtocol::FixedSteps { drag_steps: b, .. },
+        ) = (base.settle, hz.settle)
+        else {
+            panic!("the LAMMPS rig settles by a fixed script")
+        };
+        let (t0, t1) = (a as f64 * dt0, b as f64 * dt1);
+        assert!((t1 - t0).abs() <= dt1, "settling {t1} s vs {t0} s");
+        assert!(hz.rest_window_steps > base.rest_window_steps);
+    }
 }
