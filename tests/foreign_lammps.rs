@@ -15,22 +15,29 @@ fn have_lmp() -> bool {
     ok
 }
 
-#[test]
-fn a_lammps_null_is_not_named_and_mu_stays_near_the_truth() {
+/// Runs `rodbox prove --foreign lammps ARGS --quick` into a fresh temporary folder; returns the
+/// folder, `prove.json` and stdout, or None (with the reason printed) when `lmp` is absent.
+fn quick_proof(args: &[&str], tag: &str) -> Option<(PathBuf, serde_json::Value, String)> {
     if !have_lmp() {
-        return;
+        return None;
     }
-    let out: PathBuf = std::env::temp_dir().join(format!("rodbox-foreign-lammps-{}", std::process::id()));
+    let out: PathBuf = std::env::temp_dir().join(format!("rodbox-foreign-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let o = Command::new(env!("CARGO_BIN_EXE_rodbox"))
         .args(["prove", "--foreign", "lammps", "--quick", "--quiet", "--out"])
         .arg(&out)
+        .args(args)
         .output()
         .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
-    let js: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("prove.json")).unwrap()).unwrap();
+    let js = serde_json::from_str(&std::fs::read_to_string(out.join("prove.json")).unwrap()).unwrap();
+    Some((out, js, stdout))
+}
+
+#[test]
+fn a_lammps_null_is_not_named_and_mu_stays_near_the_truth() {
+    let Some((out, js, stdout)) = quick_proof(&[], "lammps") else { return };
     let cases = js["cases"].as_array().expect("cases");
     assert_eq!(cases.len(), 1, "{js}");
     assert_eq!(cases[0]["truth"], "none");
@@ -55,20 +62,7 @@ fn a_lammps_null_is_not_named_and_mu_stays_near_the_truth() {
 /// realisations' scatter, and the recordings kept.
 #[test]
 fn a_lammps_wall_null_is_not_named() {
-    if !have_lmp() {
-        return;
-    }
-    let out: PathBuf = std::env::temp_dir().join(format!("rodbox-foreign-wall-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let o = Command::new(env!("CARGO_BIN_EXE_rodbox"))
-        .args(["prove", "--foreign", "lammps", "--wall", "--quick", "--quiet", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
-    let js: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("prove.json")).unwrap()).unwrap();
+    let Some((out, js, stdout)) = quick_proof(&["--wall"], "wall") else { return };
     let cases = js["cases"].as_array().expect("cases");
     assert_eq!((cases.len(), &cases[0]["truth"]), (1, &serde_json::json!("none")), "{js}");
     assert_eq!(cases[0]["named"], "none", "a LAMMPS wall null was named: {stdout}");
