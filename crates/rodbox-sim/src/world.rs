@@ -642,11 +642,15 @@ impl<M: ContactModel> World<M> {
         self.wr.extend(p.omega.iter().zip(&p.radius).map(|(&w, &r)| w * r));
     }
 
-    /// Chunk boundaries of the parallel passes for the current rayon pool: particle boundaries
-    /// (multiples of 8) that balance the force pass's cost (pairs whose first particle is in the
-    /// chunk, plus wall contacts of its particles, weighted by [`WALL_COST`]), used by both
-    /// passes (so a thread sums the records it wrote) and given for the force pass as pair and
-    /// wall-contact index boundaries; equal particle chunks when the pairs are too few to split.
+    /// Chunk boundaries of the parallel passes for the current rayon pool. The force pass's
+    /// chunks are cut at particle boundaries balanced on its cost (pairs whose first particle is
+    /// in the chunk, plus wall contacts of its particles, weighted by [`WALL_COST`]) and given
+    /// as pair and wall-contact index boundaries; the particle pass's chunks are balanced on its
+    /// own cost (particles, weighted by [`PARTICLE_COST`], plus the records they sum): the
+    /// force pass balances i-role pairs, which can leave one chunk more particles and j-role
+    /// records to sum (7 % and 15 % at the 2090-disk bed). Equal
+    /// particle chunks when the pairs are too few to split. See [`balanced_bounds`] for the
+    /// head start of the first chunk.
     fn chunk_plan(&self) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
         let n = self.p.len();
         let cl = chunk_len(n, PMIN);
@@ -661,26 +665,18 @@ impl<M: ContactModel> World<M> {
         let (mut kb, mut cb) = (vec![0], vec![0]);
         if t > 1 && m >= 2 * KMIN && self.pairs.start.len() == n + 1 && self.wstart.len() == n + 1 {
             let parts = t.min(m / KMIN).max(1);
-            let cost = |i: usize| self.pairs.start[i] as usize + WALL_COST * self.wstart[i] as usize;
-            let total = cost(n);
-            let mut i = 0;
-            let mut shared = vec![0];
-            for c in 1..parts {
-                let target = total * c / parts;
-                while i < n && cost(i) < target {
-                    i += 1;
-                }
-                // a multiple of 8 (the particle pass's lanes), strictly increasing
-                let b = (i / 8 * 8).max(shared[shared.len() - 1] + 8).min(n);
-                kb.push(self.pairs.start[b] as usize);
-                cb.push(self.wstart[b] as usize);
-                shared.push(b);
+            let (ps, ws, ns) = (&self.pairs.start, &self.wstart, &self.nstart);
+            let force = balanced_bounds(n, parts, FORCE_LEAD, |i| ps[i] as usize + WALL_COST * ws[i] as usize);
+            for &b in &force[1..force.len() - 1] {
+                kb.push(ps[b] as usize);
+                cb.push(ws[b] as usize);
             }
-            if shared.len() > 1 && shared[shared.len() - 1] < n {
-                // the particle pass uses the same particle boundaries: the records a thread
-                // writes in the force pass (pairs of its particles) are the ones it sums
-                shared.push(n);
-                pb = shared;
+            if ns.len() == n + 1 {
+                let cost = |i: usize| PARTICLE_COST * i + (ps[i] + ns[i] + ws[i]) as usize;
+                let part = balanced_bounds(n, parts, PARTICLE_LEAD, cost);
+                if part.len() > 2 {
+                    pb = part;
+                }
             }
         }
         kb.push(m);
@@ -1088,6 +1084,45 @@ fn end_friction_kick(
 /// Cost of a particle-wall contact in the force pass relative to a particle pair, for the
 /// balance of its chunks (a scalar generic-law evaluation against a vectorised pair).
 const WALL_COST: usize = 4;
+
+/// Cost of a particle in the particle pass relative to one force record it sums (its two half
+/// kicks, drift, packed row and displacement check against a load and two adds).
+const PARTICLE_COST: usize = 4;
+
+/// Head start of the first chunk of the force pass, in its cost units (pairs), and of the
+/// particle pass, in its units (records): about 2 µs of work on this machine. See
+/// [`balanced_bounds`].
+const FORCE_LEAD: usize = 256;
+const PARTICLE_LEAD: usize = 1024;
+
+/// Particle boundaries `0 = b_0 < ... < b_parts = n` (inner ones multiples of 8, the particle
+/// pass's lanes) splitting the non-decreasing cumulative cost `cost(0) = 0 ..= cost(n)` into
+/// `parts` chunks, the first of which gets `lead` more than the others (fewer than `parts`
+/// chunks when `n` is too short). The first chunk runs on the thread that forks the pass and
+/// starts at once; each other one starts when an idle worker steals it, about a microsecond
+/// later. With the head start the stolen chunks end first and the forking thread finds them
+/// done instead of waiting for a worker's next poll, which is what a balanced split costs at a
+/// few thousand particles. The boundaries only decide which thread writes which slots, never
+/// a result.
+fn balanced_bounds(n: usize, parts: usize, lead: usize, cost: impl Fn(usize) -> usize) -> Vec<usize> {
+    let total = cost(n);
+    let lead = lead.min(total / parts.max(1));
+    let mut b = vec![0];
+    let mut i = 0;
+    for c in 1..parts {
+        let target = lead + (total - lead) * c / parts;
+        while i < n && cost(i) < target {
+            i += 1;
+        }
+        let x = (i / 8 * 8).max(b[b.len() - 1] + 8);
+        if x >= n {
+            break;
+        }
+        b.push(x);
+    }
+    b.push(n);
+    b
+}
 
 /// Runs `f` on chunks `lo..hi` of `s` and combines the results: `split(s, mid)` cuts `s` at
 /// the start of chunk `mid`, and the halves run under `rayon::join` (chunk `lo` on the calling
@@ -1664,6 +1699,23 @@ mod tests {
                         prop_assert!(sa[k][c] == sb[k][c], "pair {} lane {}: {} vs {}", k, c, sa[k][c], sb[k][c]);
                     }
                 }
+            }
+        }
+    }
+
+    proptest! {
+        /// Chunk boundaries start at 0, end at `n`, make at most `parts` chunks, and the inner
+        /// ones rise by at least 8 in multiples of 8.
+        #[test]
+        fn balanced_bounds_are_valid_chunks(w in proptest::collection::vec(0usize..20, 1..600), parts in 1usize..5, lead in 0usize..300) {
+            let cum: Vec<usize> = std::iter::once(0).chain(w.iter().scan(0, |a, &x| { *a += x; Some(*a) })).collect();
+            let n = w.len();
+            let b = balanced_bounds(n, parts, lead, |i| cum[i]);
+            prop_assert_eq!(b[0], 0);
+            prop_assert_eq!(b[b.len() - 1], n);
+            prop_assert!(b.len() <= parts + 1);
+            for k in 1..b.len() - 1 {
+                prop_assert!(b[k] % 8 == 0 && b[k] >= b[k - 1] + 8 && b[k] < n, "{:?}", b);
             }
         }
     }
