@@ -193,19 +193,31 @@ pub fn prove(a: ProveArgs) -> Result<()> {
     anyhow::ensure!(!a.wall, "--wall needs --foreign lammps (the own-data proof is on direct shear)");
     let mut cfg = if a.quick { rodbox_diagnose::ProveConfig::quick() } else { rodbox_diagnose::ProveConfig::default() };
     cfg.only_cases = a.cases;
-    prepare_out(&a.out)?;
-    let (ctl, pb) = progress_control(a.quiet, "prove");
-    let rep = rodbox_diagnose::prove(&cfg, &ctl)?;
+    run_proof(&a.out, a.quiet, "prove", |ctl| rodbox_diagnose::prove(&cfg, ctl), |d| d.report())
+}
+
+/// Prepares `out`, runs a proof under a progress bar (none when `quiet`), writes it
+/// ([`write_proof`], each case's files by `report`) and prints its table.
+pub(super) fn run_proof<D: serde::Serialize>(
+    out: &Path,
+    quiet: bool,
+    label: &str,
+    run: impl FnOnce(&rodbox_scenarios::Control) -> Result<rodbox_diagnose::ProveReport<D>, rodbox_diagnose::DiagnoseError>,
+    report: impl Fn(&D) -> Vec<rodbox_scenarios::ReportFile>,
+) -> Result<()> {
+    prepare_out(out)?;
+    let (ctl, pb) = progress_control(quiet, label);
+    let rep = run(&ctl)?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    write_proof(&a.out, &rep, |d| d.report())?;
+    write_proof(out, &rep, report)?;
     println!("{}{}", super::common::partial_mark(ctl.cancelled()), rep.to_markdown());
     Ok(())
 }
 
 /// Writes `prove.md`, `prove.json` and each case's diagnosis (its JSON and report files) under `out`.
-pub(super) fn write_proof<D: serde::Serialize>(
+fn write_proof<D: serde::Serialize>(
     out: &Path,
     rep: &rodbox_diagnose::ProveReport<D>,
     report: impl Fn(&D) -> Vec<rodbox_scenarios::ReportFile>,

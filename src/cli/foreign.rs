@@ -3,8 +3,7 @@
 //! ([`rodbox_diagnose::foreign`], [`rodbox_diagnose::foreign_wall`]); starting `lmp` and keeping
 //! its files, which a library must not do, is here.
 
-use super::common::{prepare_out, progress_control};
-use super::diagnose::{write_proof, ProveArgs};
+use super::diagnose::{run_proof, ProveArgs};
 use anyhow::Result;
 use rodbox_diagnose::DiagnoseError;
 use std::path::{Path, PathBuf};
@@ -21,29 +20,41 @@ pub(super) fn prove_foreign(a: ProveArgs) -> Result<()> {
     if !a.cases.is_empty() {
         cfg.only_cases = a.cases;
     }
-    prepare_out(&a.out)?;
     let mut code = LammpsRuns { lmp: a.lmp, dir: a.out.join("lammps") };
-    let (ctl, pb) = progress_control(a.quiet, "prove --foreign lammps");
-    let rep = rodbox_diagnose::prove_foreign(&cfg, &mut code, &ctl)?;
-    if let Some(pb) = pb {
-        pb.finish_and_clear();
-    }
-    write_proof(&a.out, &rep, |d| d.report())?;
-    println!("{}{}", super::common::partial_mark(ctl.cancelled()), rep.to_markdown());
-    Ok(())
+    run_proof(
+        &a.out,
+        a.quiet,
+        "prove --foreign lammps",
+        |ctl| rodbox_diagnose::prove_foreign(&cfg, &mut code, ctl),
+        |d| d.report(),
+    )
 }
 
-/// The foreign proof's other code: `lmp` run in `DIR/case_<k>/lammps` (the input, the adhesion
-/// table, LAMMPS's records, dumps and logs), the instrument's recordings and packings kept in
-/// `DIR/case_<k>`.
+/// The other code of both foreign proofs: `lmp` run in `DIR/case_<k>/lammps` (the input, the
+/// adhesion table, LAMMPS's records, dumps and logs), the instrument's recordings (and packings)
+/// kept in `DIR/case_<k>`.
 struct LammpsRuns {
     lmp: PathBuf,
     dir: PathBuf,
 }
 
 impl LammpsRuns {
-    fn case_dir(&self, case: &rodbox_diagnose::foreign::ForeignCase) -> PathBuf {
-        self.dir.join(format!("case_{}", case.case))
+    fn case_dir(&self, case: usize) -> PathBuf {
+        self.dir.join(format!("case_{case}"))
+    }
+
+    /// One branch of the wall proof: run, or read back where its run finished with the same input
+    /// and arguments (its `done_MODE.txt`), so an interrupted proof loses no LAMMPS run; returns
+    /// `rec_MODE.csv`.
+    fn branch(&self, dir: &Path, passive: bool, args: &[String]) -> Result<String, DiagnoseError> {
+        let mode = if passive { "passive" } else { "active" };
+        let (rec, done) = (dir.join(format!("rec_{mode}.csv")), dir.join(format!("done_{mode}.txt")));
+        let stamp = format!("{}\n{}", args.join(" "), rodbox_diagnose::foreign_wall::WALL_IN);
+        if std::fs::read_to_string(&done).ok().as_deref() != Some(stamp.as_str()) {
+            run_lmp(&self.lmp, dir, args, mode)?;
+            rodbox::output::write_atomic(&done, &stamp).map_err(|e| DiagnoseError::Input(format!("{e:#}")))?;
+        }
+        std::fs::read_to_string(&rec).map_err(|e| io_err(&rec, e))
     }
 }
 
@@ -59,7 +70,7 @@ impl rodbox_diagnose::foreign::ForeignCode for LammpsRuns {
     ) -> Result<Vec<(String, String)>, DiagnoseError> {
         use rayon::prelude::*;
         use rodbox_diagnose::foreign::{lammps_args, lammps_outputs, DIRECT_SHEAR_IN};
-        let dir = self.case_dir(case).join("lammps");
+        let dir = self.case_dir(case.case).join("lammps");
         std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
         let input = dir.join("direct-shear.in");
         std::fs::write(&input, DIRECT_SHEAR_IN).map_err(|e| io_err(&input, e))?;
@@ -83,7 +94,7 @@ impl rodbox_diagnose::foreign::ForeignCode for LammpsRuns {
         case: &rodbox_diagnose::foreign::ForeignCase,
         made: &[rodbox_diagnose::foreign::MadeRecording],
     ) -> Result<(), DiagnoseError> {
-        let dir = self.case_dir(case);
+        let dir = self.case_dir(case.case);
         for m in made {
             for (p, text) in
                 [(dir.join(&m.name), &m.recording), (dir.join(format!("settled_positions_{}", m.name)), &m.packing)]
@@ -125,52 +136,19 @@ pub(super) fn prove_foreign_wall(a: ProveArgs) -> Result<()> {
     if !a.cases.is_empty() {
         cfg.only_cases = a.cases;
     }
-    prepare_out(&a.out)?;
-    let mut code = LammpsWallRuns { lmp: a.lmp, dir: a.out.join("lammps") };
-    let (ctl, pb) = progress_control(a.quiet, "prove --foreign lammps --wall");
-    let rep = rodbox_diagnose::prove_foreign_wall(&cfg, &mut code, &ctl)?;
-    if let Some(pb) = pb {
-        pb.finish_and_clear();
-    }
-    write_proof(&a.out, &rep, |d| d.report())?;
-    println!("{}{}", super::common::partial_mark(ctl.cancelled()), rep.to_markdown());
-    Ok(())
+    let mut code = LammpsRuns { lmp: a.lmp, dir: a.out.join("lammps") };
+    let run = |ctl: &rodbox_scenarios::Control| rodbox_diagnose::prove_foreign_wall(&cfg, &mut code, ctl);
+    run_proof(&a.out, a.quiet, "prove --foreign lammps --wall", run, |d| d.report())
 }
 
-/// The foreign wall proof's other code: `lmp` run in `DIR/case_<k>/lammps`, both branches at once.
-/// A branch whose run finished with the same arguments (its `done_MODE.txt`) is read back instead
-/// of run again, so an interrupted proof loses no LAMMPS run.
-struct LammpsWallRuns {
-    lmp: PathBuf,
-    dir: PathBuf,
-}
-
-impl LammpsWallRuns {
-    fn case_dir(&self, case: &rodbox_diagnose::foreign_wall::WallForeignCase) -> PathBuf {
-        self.dir.join(format!("case_{}", case.case))
-    }
-
-    /// One branch: run (or read back) and return `rec_MODE.csv`.
-    fn branch(&self, dir: &Path, passive: bool, args: &[String]) -> Result<String, DiagnoseError> {
-        let mode = if passive { "passive" } else { "active" };
-        let (rec, done) = (dir.join(format!("rec_{mode}.csv")), dir.join(format!("done_{mode}.txt")));
-        let stamp = args.join(" ");
-        if std::fs::read_to_string(&done).ok().as_deref() != Some(stamp.as_str()) {
-            run_lmp(&self.lmp, dir, args, mode)?;
-            rodbox::output::write_atomic(&done, &stamp).map_err(|e| DiagnoseError::Input(format!("{e:#}")))?;
-        }
-        std::fs::read_to_string(&rec).map_err(|e| io_err(&rec, e))
-    }
-}
-
-impl rodbox_diagnose::foreign_wall::WallForeignCode for LammpsWallRuns {
+impl rodbox_diagnose::foreign_wall::WallForeignCode for LammpsRuns {
     fn run(
         &mut self,
         case: &rodbox_diagnose::foreign_wall::WallForeignCase,
         records: [usize; 2],
     ) -> Result<[String; 2], DiagnoseError> {
         use rodbox_diagnose::foreign_wall::{wall_lammps_args, WALL_IN};
-        let dir = self.case_dir(case).join("lammps");
+        let dir = self.case_dir(case.case).join("lammps");
         std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
         let input = dir.join("wall.in");
         std::fs::write(&input, WALL_IN).map_err(|e| io_err(&input, e))?;
@@ -186,7 +164,7 @@ impl rodbox_diagnose::foreign_wall::WallForeignCode for LammpsWallRuns {
         case: &rodbox_diagnose::foreign_wall::WallForeignCase,
         made: &[(String, String)],
     ) -> Result<(), DiagnoseError> {
-        let dir = self.case_dir(case);
+        let dir = self.case_dir(case.case);
         for (name, text) in made {
             let p = dir.join(name);
             std::fs::write(&p, text).map_err(|e| io_err(&p, e))?;
