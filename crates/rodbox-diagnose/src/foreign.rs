@@ -355,12 +355,7 @@ pub struct ForeignCase {
 /// Draws every case of `cfg` from its seed (every draw is made for every case, so a case's
 /// recordings do not depend on `only_cases`) and returns those to diagnose.
 pub fn plan_cases(cfg: &ForeignConfig) -> Result<Vec<ForeignCase>, DiagnoseError> {
-    if let Some(&bad) = cfg.only_cases.iter().find(|&&c| c == 0 || c > cfg.cases.len()) {
-        return Err(DiagnoseError::Input(format!(
-            "only_cases: case {bad} does not exist (allowed 1..={})",
-            cfg.cases.len()
-        )));
-    }
+    crate::prove::check_only_cases(&cfg.only_cases, cfg.cases.len())?;
     if cfg.normal_stresses_pa.len() < 2 {
         return Err(DiagnoseError::Input(format!(
             "normal_stresses_pa: {} given, at least 2 needed",

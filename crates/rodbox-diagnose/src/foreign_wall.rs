@@ -128,12 +128,7 @@ pub struct WallForeignCase {
 /// Draws every case of `cfg` from its seed (every draw for every case, so a case's recordings
 /// do not depend on `only_cases`) and returns those to diagnose.
 pub fn plan_wall_cases(cfg: &WallForeignConfig) -> Result<Vec<WallForeignCase>, DiagnoseError> {
-    if let Some(&bad) = cfg.only_cases.iter().find(|&&c| c == 0 || c > cfg.cases.len()) {
-        return Err(DiagnoseError::Input(format!(
-            "only_cases: case {bad} does not exist (allowed 1..={})",
-            cfg.cases.len()
-        )));
-    }
+    crate::prove::check_only_cases(&cfg.only_cases, cfg.cases.len())?;
     if let Some(e) = cfg.cases.iter().find(|e| **e == ForeignEffect::Adhesion) {
         return Err(DiagnoseError::Input(format!(
             "cases: {} is not concealed in the wall proof (its grid is the direct shear's)",

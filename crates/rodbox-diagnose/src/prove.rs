@@ -290,12 +290,7 @@ impl ProveConfig {
 /// Runs the proof.
 pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseError> {
     let t0 = Instant::now();
-    if let Some(&bad) = cfg.only_cases.iter().find(|&&c| c == 0 || c > cfg.cases.len()) {
-        return Err(DiagnoseError::Input(format!(
-            "only_cases: case {bad} does not exist (allowed 1..={})",
-            cfg.cases.len()
-        )));
-    }
+    check_only_cases(&cfg.only_cases, cfg.cases.len())?;
     if let Some(c) = cfg.cases.iter().filter_map(|h| h.candidate()).find(|c| c.def().proof.is_none()) {
         return Err(DiagnoseError::Input(format!("cases: {} has no proof range and cannot be hidden", c.name())));
     }
@@ -357,6 +352,14 @@ pub fn prove(cfg: &ProveConfig, ctl: &Control) -> Result<ProveReport, DiagnoseEr
     }
     ctl.report(1.0, "done");
     Ok(ProveReport::tally(direct_shear_labels(), cases, diagnoses, t0.elapsed().as_secs_f64()))
+}
+
+/// Refuses an `only_cases` entry that is not a case number of a proof of `n` cases (1..=n).
+pub(crate) fn check_only_cases(only: &[usize], n: usize) -> Result<(), DiagnoseError> {
+    match only.iter().find(|&&c| c == 0 || c > n) {
+        Some(bad) => Err(DiagnoseError::Input(format!("only_cases: case {bad} does not exist (allowed 1..={n})"))),
+        None => Ok(()),
+    }
 }
 
 /// The confusion matrix's labels of a direct shear proof: none, every candidate, rate.
@@ -434,6 +437,17 @@ impl<D> ProveReport<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_cases_outside_the_proof_are_refused_by_number() {
+        assert!(check_only_cases(&[], 3).is_ok() && check_only_cases(&[1, 3], 3).is_ok());
+        for bad in [0, 4] {
+            let e = check_only_cases(&[2, bad], 3).unwrap_err().to_string();
+            assert!(e.contains(&format!("case {bad} does not exist (allowed 1..=3)")), "{e}");
+        }
+        let prove_err = prove(&ProveConfig { only_cases: vec![11], ..ProveConfig::quick() }, &Control::default());
+        assert!(prove_err.unwrap_err().to_string().contains("case 11"));
+    }
 
     #[test]
     fn every_candidate_with_a_proof_range_can_be_hidden() {
