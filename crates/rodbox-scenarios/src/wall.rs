@@ -428,7 +428,9 @@ pub struct Branch {
     pub speed_m_per_s: Real,
     /// Columns `displacement_ratio` (dH/H, +: away from soil), `k_h`, `wall_force_n`,
     /// `resultant_height_ratio` (height of the resultant / H at the sample instant; 0 when no
-    /// rod touches the wall then).
+    /// rod touches the wall then), `wall_vertical_force_n` (the backfill's vertical force on the
+    /// wall, + up, averaged like `wall_force_n`: what wall friction carries, 0 on a frictionless
+    /// wall; a two-axis load cell records it).
     pub curve: Curve,
     /// Limit value: active = mean K_h over the last quarter of the displacement; passive = the
     /// same (the residual).
@@ -684,14 +686,14 @@ fn run_branch(
     let th = w.spec.material.thickness;
     let mut curve = Curve::new(
         if active { "active" } else { "passive" },
-        &["displacement_ratio", "k_h", "wall_force_n", "resultant_height_ratio"],
+        &["displacement_ratio", "k_h", "wall_force_n", "resultant_height_ratio", "wall_vertical_force_n"],
     );
     let x0 = w.walls[wall].center.x;
     let mut done = 0u64;
     let mut cancelled = false;
     let mut stopped_by = None;
     'outer: while done < total_steps {
-        let mut fsum = 0.0;
+        let (mut fsum, mut fvsum) = (0.0, 0.0);
         let n = per_sample.min(total_steps - done);
         for _ in 0..n {
             if let Err(e) = w.step() {
@@ -701,11 +703,12 @@ fn run_branch(
                 break 'outer;
             }
             fsum += w.walls[wall].force.x;
+            fvsum += w.walls[wall].force.y;
         }
         done += n;
         let f = fsum / n as Real;
         let ratio = (w.walls[wall].center.x - x0) / g.height;
-        curve.push(vec![ratio, g.k_of(f, th), f, resultant_height(&w, wall) / g.height]);
+        curve.push(vec![ratio, g.k_of(f, th), f, resultant_height(&w, wall) / g.height, fvsum / n as Real]);
         ctl.observe(
             &w,
             if active { "active" } else { "passive" },

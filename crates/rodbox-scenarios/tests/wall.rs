@@ -274,3 +274,30 @@ fn fixed_settling_runs_its_steps_and_defaults_stay_out_of_the_json() {
     s.settle = wall::SettleProtocol::FixedSteps { drag_n_s_per_m: -1.0, drag_steps: 10, free_steps: 0 };
     assert!(s.validate().unwrap_err().to_string().contains("settle.drag_n_s_per_m"));
 }
+
+/// The vertical wall force obeys the wall's Coulomb law: each wall contact carries
+/// |F_t| ≤ μ_w·F_n, so every averaged record has |F_v| ≤ μ_w·F_h (up to the floor's and left
+/// wall's share, which touch no retaining-wall contact); a frictionless wall carries none. And a
+/// rough wall mobilises part of that bound on the active branch (the backfill settles along it).
+/// (A frictionless wall's normal is horizontal up to rounding: its ratio is 0 within 1e-12.)
+#[test]
+fn the_vertical_wall_force_is_bounded_by_the_walls_friction() {
+    for mu_w in [0.0, 0.3] {
+        let mut s = small(3);
+        s.mode = wall::WallMode::Active;
+        s.wall_friction = mu_w;
+        let r = wall::run(&s, &RunControl::default()).unwrap();
+        let c = &r.branches[0].curve;
+        let (fh, fv) = (c.column("wall_force_n").unwrap(), c.column("wall_vertical_force_n").unwrap());
+        assert_eq!(fh.len(), fv.len());
+        for (h, v) in fh.iter().zip(&fv) {
+            assert!(v.abs() <= mu_w * h.abs() * (1.0 + 1e-9) + 1e-12, "mu_w {mu_w}: |F_v| {v} > mu_w F_h {h}");
+        }
+        let ratio = fv.iter().sum::<f64>().abs() / fh.iter().sum::<f64>();
+        if mu_w > 0.0 {
+            assert!(ratio > 0.05 * mu_w, "a rough wall mobilised only tan δ = {ratio}");
+        } else {
+            assert!(ratio < 1e-12, "a frictionless wall carried tan δ = {ratio}");
+        }
+    }
+}

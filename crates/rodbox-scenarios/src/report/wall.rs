@@ -32,10 +32,15 @@ pub fn wall_chart(r: &WallTestResult, title: &str) -> Chart {
 /// The report of a wall test: curves.csv, k_h.svg, profile.svg, report.md.
 pub fn files(r: &WallTestResult) -> Vec<ReportFile> {
     let mut files = Vec::new();
-    let mut csv = String::from("branch,displacement_ratio,k_h,wall_force_n,resultant_height_ratio\n");
+    let mut csv =
+        String::from("branch,displacement_ratio,k_h,wall_force_n,resultant_height_ratio,wall_vertical_force_n\n");
     for b in &r.branches {
         for row in &b.curve.rows {
-            csv.push_str(&format!("{},{:.6e},{:.6e},{:.6e},{:.6e}\n", b.direction, row[0], row[1], row[2], row[3]));
+            let fv = row.get(4).copied().unwrap_or(0.0);
+            csv.push_str(&format!(
+                "{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}\n",
+                b.direction, row[0], row[1], row[2], row[3], fv
+            ));
         }
     }
     files.push(ReportFile::new("curves.csv", csv));
