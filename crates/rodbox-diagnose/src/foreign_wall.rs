@@ -15,7 +15,8 @@
 //! Each case runs both branches (the wall diagnosis fits one and validates on the other). The
 //! instrument turns LAMMPS's records (every 52 µm of wall travel, each the mean over the last
 //! 0.8 ms) into what a lab would write: a record every `stride` LAMMPS records (drawn in
-//! 1..=`max_stride`), its force the mean of the records in its interval, the wall displacement
+//! 1..=`max_stride`), its horizontal and vertical forces (a two-axis load cell: the vertical one
+//! is what wall friction carries) the mean of the records in its interval, the wall displacement
 //! written as a **positive magnitude on both branches** (as the issue's user had it), 1 % noise,
 //! 1 µm and 1 mN quantisation. Odd cases declare each recording's branch (`--branch`), even
 //! cases leave it to be inferred from K's shape. The diagnosis gets the two recordings and the
@@ -170,24 +171,24 @@ pub fn wall_lammps_args(passive: bool, records: usize, vars: &[(String, String)]
 }
 
 /// The instrument's recording of a LAMMPS `rec_MODE.csv` (see the module docs): the at-rest
-/// row, then one record per `stride` LAMMPS records, its force the mean over them; |u| in mm and
-/// the wall force in N, with 1 % noise, 1 µm and 1 mN quantisation. CSV text as
-/// [`parse_wall_recording`] reads it.
+/// row, then one record per `stride` LAMMPS records, its forces the mean over them; |u| in mm and
+/// the wall's horizontal and vertical forces in N (a two-axis load cell), with 1 % noise, 1 µm
+/// and 1 mN quantisation. CSV text as [`parse_wall_recording`] reads it.
 pub fn wall_instrument_recording(rec_csv: &str, stride: usize, rng: &mut Pcg64) -> Result<String, DiagnoseError> {
     let bad = |what: String| DiagnoseError::Input(format!("LAMMPS wall record: {what}"));
-    let mut rows: Vec<[f64; 2]> = Vec::new();
+    let mut rows: Vec<[f64; 3]> = Vec::new();
     for l in rec_csv.lines().skip(1).filter(|l| !l.starts_with('#') && !l.trim().is_empty()) {
         let f: Vec<f64> = l
             .split(',')
             .map(|x| x.trim().parse::<f64>())
             .collect::<Result<_, _>>()
             .map_err(|e| bad(format!("{l:?}: {e}")))?;
-        if f.len() < 3 {
+        if f.len() < 4 {
             return Err(bad(format!("{l:?}: {} fields, expected 8", f.len())));
         }
         // the at-rest row, then the moved records (`fix print` repeats the start with zeros)
         if rows.is_empty() || f[1] != 0.0 {
-            rows.push([f[1].abs() * 1e3, f[2]]);
+            rows.push([f[1].abs() * 1e3, f[2], f[3]]);
         }
     }
     if rows.len() < 2 {
@@ -196,14 +197,16 @@ pub fn wall_instrument_recording(rec_csv: &str, stride: usize, rng: &mut Pcg64) 
     let stride = stride.max(1);
     let mut recs = vec![rows[0]];
     for block in rows[1..].chunks(stride).filter(|b| b.len() == stride) {
-        recs.push([block[stride - 1][0], block.iter().map(|r| r[1]).sum::<f64>() / stride as f64]);
+        let mean = |k: usize| block.iter().map(|r| r[k]).sum::<f64>() / stride as f64;
+        recs.push([block[stride - 1][0], mean(1), mean(2)]);
     }
     let col = |k: usize| recs.iter().map(|r| r[k]).collect::<Vec<f64>>();
     let (mut u, f) = (add_noise(&col(0), 0.001, rng), add_noise(&col(1), 0.001, rng));
+    let fv = add_noise(&col(2), 0.001, rng);
     u[0] = 0.0;
-    let mut s = String::from("wall_displacement_mm,wall_force_N\n");
-    for (ui, fi) in u.iter().zip(&f) {
-        s.push_str(&format!("{:.3},{:.3}\n", ui.abs(), fi));
+    let mut s = String::from("wall_displacement_mm,wall_force_N,wall_vertical_force_N\n");
+    for ((ui, fi), vi) in u.iter().zip(&f).zip(&fv) {
+        s.push_str(&format!("{:.3},{:.3},{:.3}\n", ui.abs(), fi, vi));
     }
     Ok(s)
 }
@@ -292,8 +295,8 @@ mod tests {
 
     const REC: &str = "step,wall_disp_m,F_h_N,F_v_N,F_left_N,F_floor_N,KE_J,ymax_m\n\
         26000,0.0,2.0,0,2.0,89,0,0.1\n# Fix print output for fix rec\n26000,0,0,0,0,0,0,0\n\
-        27300,-5.2e-05,4.0,0,1,89,0,0.1\n28600,-1.04e-04,6.0,0,1,89,0,0.1\n\
-        29900,-1.56e-04,8.0,0,1,89,0,0.1\n31200,-2.08e-04,10.0,0,1,89,0,0.1\n32500,-2.6e-04,1.0,0,1,89,0,0.1\n";
+        27300,-5.2e-05,4.0,-2,1,89,0,0.1\n28600,-1.04e-04,6.0,-3,1,89,0,0.1\n\
+        29900,-1.56e-04,8.0,-4,1,89,0,0.1\n31200,-2.08e-04,10.0,-5,1,89,0,0.1\n32500,-2.6e-04,1.0,0,1,89,0,0.1\n";
 
     #[test]
     fn the_instrument_averages_blocks_writes_magnitudes_and_keeps_the_rest_row() {
@@ -305,10 +308,11 @@ mod tests {
         assert_eq!(rows.len(), 3, "{s}");
         assert_eq!(rows[0][0], 0.0);
         assert!((rows[0][1] - 2.0).abs() < 0.1, "{s}");
-        // |u| at the block's end, force the block's mean (1 % noise)
+        // |u| at the block's end, both forces the block's mean (1 % noise), F_v with its sign
         assert!((rows[1][0] - 0.104).abs() < 0.003 && (rows[1][1] - 5.0).abs() < 0.2, "{s}");
         assert!((rows[2][0] - 0.208).abs() < 0.005 && (rows[2][1] - 9.0).abs() < 0.4, "{s}");
-        assert!(s.starts_with("wall_displacement_mm,wall_force_N\n"));
+        assert!((rows[1][2] + 2.5).abs() < 0.1 && (rows[2][2] + 4.5).abs() < 0.2 && rows[0][2] == 0.0, "{s}");
+        assert!(s.starts_with("wall_displacement_mm,wall_force_N,wall_vertical_force_N\n"));
         assert!(wall_instrument_recording("h\n0,0.0,1\n", 1, &mut rng).is_err());
     }
 

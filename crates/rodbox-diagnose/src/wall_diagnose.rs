@@ -55,7 +55,8 @@ use crate::error::DiagnoseError;
 use crate::features::{mean_var, noise_sd, quantum, Instrument};
 use crate::wall_model::{height_lower_bound, realisation_spec, recorded_features, simulate, spacing, Target};
 use crate::wall_recording::{
-    at_rest_records, k0_records, starts_at_rest, WallNorm, WallRecording, WALL_FEATURE_NAMES, WALL_FEATURE_UNITS,
+    at_rest_records, k0_records, moving_records, starts_at_rest, WallNorm, WallRecording, FRICTION_RATIO,
+    WALL_FEATURE_NAMES, WALL_FEATURE_UNITS, WALL_NF,
 };
 use rayon::prelude::*;
 use rodbox_plot::{Chart, Series};
@@ -189,8 +190,10 @@ pub struct WallDiagnosis {
 /// of K about its running mean ([`noise_sd`]) divided by √(records averaged) — K0's over its
 /// records ([`k0_records`]), the residual's over the last third, √5 for the plateau
 /// or peak. The mobilisation displacement's is half the |u| range over which the running mean lies
-/// within 2 sd of its goal, at least one record spacing.
-pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
+/// within 2 sd of its goal, at least one record spacing. The wall friction ratio's (`kv`: the
+/// vertical force in K's normalisation) is the noise of `F_v` and of `F_h` propagated through
+/// `|Σ F_v| / Σ F_h` over the residual's records.
+pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], kv: &[f64], active: bool) -> [f64; WALL_NF] {
     let n = u_mm.len().min(k.len());
     let (u, k) = (&u_mm[..n], &k[..n]);
     let s = noise_sd(k);
@@ -199,7 +202,7 @@ pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
     let n0 = k0_records(u) as f64;
     let nres = count(&|a| a >= 2.0 / 3.0 * umax);
     let ext_sd = s / 5f64.sqrt();
-    let v = branch_features(u, k, active);
+    let v = branch_features(u, k, kv, active);
     let goal = v[0] + 0.9 * (if active { v[2] } else { v[3] } - v[0]);
     let run = rodbox_theory::moving_average(k, 2);
     let thr = 2.0 * ext_sd;
@@ -213,7 +216,19 @@ pub fn wall_feature_sd(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
     };
     let (plateau_sd, peak_sd) = if active { (ext_sd, f64::NAN) } else { (f64::NAN, ext_sd) };
     let k0_sd = s / n0.sqrt();
-    [k0_sd, mob_sd, plateau_sd, peak_sd, s / nres.sqrt()]
+    let ratio_sd = if kv.len() >= n {
+        let nm = moving_records(u).len().max(1) as f64;
+        (noise_sd(&kv[..n]).powi(2) + (v[FRICTION_RATIO] * s).powi(2)).sqrt() / mean_moving_k(u, k) / nm.sqrt()
+    } else {
+        f64::NAN
+    };
+    [k0_sd, mob_sd, plateau_sd, peak_sd, s / nres.sqrt(), ratio_sd]
+}
+
+/// Mean K over the moving records ([`moving_records`]): what the wall friction ratio divides by.
+fn mean_moving_k(u_mm: &[f64], k: &[f64]) -> f64 {
+    let m = moving_records(&u_mm[..u_mm.len().min(k.len())]);
+    (k[m.clone()].iter().sum::<f64>() / m.len().max(1) as f64).abs()
 }
 
 /// The branch of a wall recording whose branch was not declared (`true`: active), and how it was
@@ -466,24 +481,30 @@ impl Located {
         notes: &mut Vec<String>,
     ) {
         let mode = if active { "active" } else { "passive" };
-        let fr = branch_features(&r.u_mm, &r.k, active);
-        let sdr = wall_feature_sd(&r.u_mm, &r.k, active);
+        let fr = branch_features(&r.u_mm, &r.k, &r.kv, active);
+        let sdr = wall_feature_sd(&r.u_mm, &r.k, &r.kv, active);
         let qk = quantum(&r.k);
+        // a load cell's F_v channel that never left zero shows no quantum: its F_h channel's
+        let qv = Some(quantum(&r.kv)).filter(|&q| q > 0.0).unwrap_or(qk);
         let ua: Vec<f64> = r.u_mm.iter().map(|x| x.abs()).collect();
         let inst = Instrument::of(&ua, cfg.window_mm);
-        let fs: Vec<[f64; 5]> = real.iter().map(|c| recorded_features(c, &inst, qk, active)).collect();
+        let fs: Vec<[f64; WALL_NF]> = real.iter().map(|c| recorded_features(c, &inst, [qk, qv], active)).collect();
         // both sides are sampled at the recording's abscissae: its spacing on each
         let qu2 = 2.0 * spacing(&r.u_mm).powi(2);
-        let mut zs = [f64::NAN; 5];
-        let mut sd_eval = [f64::NAN; 5];
-        let mut var_sim = [f64::NAN; 5];
-        for j in 0..5 {
-            if (active && j == 3) || (!active && j == 2) {
-                continue; // the other branch's extreme
+        let mut zs = [f64::NAN; WALL_NF];
+        let mut sd_eval = [f64::NAN; WALL_NF];
+        let mut var_sim = [f64::NAN; WALL_NF];
+        for j in 0..WALL_NF {
+            if (active && j == 3) || (!active && j == 2) || (j == FRICTION_RATIO && !fr[j].is_finite()) {
+                continue; // the other branch's extreme; a vertical force not recorded
             }
             let vals: Vec<f64> = fs.iter().map(|f| f[j]).filter(|v| v.is_finite()).collect();
             let (m, var) = mean_var(&vals);
-            let q2 = if WALL_FEATURE_UNITS[j] == "mm" { qu2 } else { qk * qk };
+            let q2 = match j {
+                _ if WALL_FEATURE_UNITS[j] == "mm" => qu2,
+                FRICTION_RATIO => (qv / mean_moving_k(&r.u_mm, &r.k)).powi(2),
+                _ => qk * qk,
+            };
             let tol = cfg.model_tolerance * fr[j].abs();
             let nv = vals.len().max(1) as f64;
             let sd = (var * (1.0 + 1.0 / nv) + sdr[j].powi(2) + tol * tol + q2 / 12.0).sqrt();
@@ -531,7 +552,7 @@ impl Located {
         self.curves.push(WallCurveSet {
             name: r.name.clone(),
             mode: mode.into(),
-            recording: WallCurve { u_mm: r.u_mm.clone(), k: r.k.clone() },
+            recording: WallCurve { u_mm: r.u_mm.clone(), k: r.k.clone(), kv: r.kv.clone() },
             realisations: real.iter().map(|c| (*c).clone()).collect(),
             seeds: seeds.to_vec(),
             final_model: None,
@@ -541,7 +562,7 @@ impl Located {
             key,
             active,
             inst,
-            qk,
+            q: [qk, qv],
             features: fr,
             sd: std::array::from_fn(|j| if ok(sd_eval[j]) && fr[j].is_finite() { sd_eval[j] } else { f64::NAN }),
             var_sim,
@@ -551,7 +572,7 @@ impl Located {
 
 /// Rig notes of one recording `name` with base-model z `zs` (its rows are the last of
 /// `residuals`): K0 right but the mobilisation wrong; every K region off by a common factor.
-fn rig_notes(name: &str, zs: &[f64; 5], residuals: &[WallRegionRow]) -> Vec<String> {
+fn rig_notes(name: &str, zs: &[f64; WALL_NF], residuals: &[WallRegionRow]) -> Vec<String> {
     let mut out = Vec::new();
     if zs[0].abs() <= MISMATCH_Z && zs[1].abs() > RIG_Z {
         let row = residuals.iter().rev().find(|w| w.curve == name && w.region == WALL_FEATURE_NAMES[1]);
@@ -567,7 +588,7 @@ fn rig_notes(name: &str, zs: &[f64; 5], residuals: &[WallRegionRow]) -> Vec<Stri
     let kidx: Vec<usize> = [0, 2, 3, 4].into_iter().filter(|&j| zs[j].is_finite()).collect();
     let ratios: Vec<f64> = residuals
         .iter()
-        .filter(|w| w.curve == name && w.unit == "-" && w.z.is_finite())
+        .filter(|w| w.curve == name && kidx.iter().any(|&j| w.region == WALL_FEATURE_NAMES[j]) && w.z.is_finite())
         .map(|w| w.simulation / w.recording)
         .collect();
     let flagged = kidx.iter().filter(|&&j| zs[j].abs() > MISMATCH_Z).count();
@@ -624,9 +645,9 @@ fn final_residuals(recordings: &[WallRecording], loc: &Located, f: &crate::wall_
     let mut out = Vec::new();
     for (ti, ((r, t), cs)) in recordings.iter().zip(&loc.targets).zip(&loc.curves).enumerate() {
         let c = &f.final_curves[t.key];
-        let ff = if c.u_mm.is_empty() { [f64::NAN; 5] } else { recorded_features(c, &t.inst, t.qk, t.active) };
+        let ff = if c.u_mm.is_empty() { [f64::NAN; WALL_NF] } else { recorded_features(c, &t.inst, t.q, t.active) };
         let sd = f.sd[ti];
-        for j in (0..5).filter(|&j| sd[j].is_finite()) {
+        for j in (0..WALL_NF).filter(|&j| sd[j].is_finite()) {
             let base = loc.residuals.iter().find(|w| w.curve == r.name && w.region == WALL_FEATURE_NAMES[j]);
             out.push(WallRegionRow {
                 curve: r.name.clone(),

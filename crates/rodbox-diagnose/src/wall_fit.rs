@@ -24,12 +24,16 @@
 //!   (Δχ² scaled by the reduced chi-square, at least the grid's resolution). End friction is not in
 //!   the wall rig's model; size dispersion only where the backfill has a dispersion parameter
 //!   (random or deposited packings).
-//! * **Scatter at the fit**: the best candidate's fitted point is run on every scatter seed, and
+//! * **Scatter at each fit**: every candidate's fitted point is run on every scatter seed, and
 //!   where its realisations scatter more than the base model's, that variance replaces the base's
-//!   in every sd; all candidates and the base are then scored again with it (from the memoised
-//!   curves). A concealed cohesion made adhesive rods pull the wall, a regime that scatters far
-//!   more than the base model (plateau sd 0.01 at the base): with the base's sd its fit had a
-//!   loss of 999 on 4 regions and an interval over the whole grid.
+//!   in *its own* sd; it is then scored again on that sd, with the Gaussian deviance relative to
+//!   the base's, `Σ z² + Σ ln(sd_c²/sd0²)`, so that a candidate which makes the rig more chaotic
+//!   pays for the wider sd instead of being rewarded by it. The base model keeps its own sd. (A
+//!   concealed cohesion made adhesive rods pull the wall, a regime that scatters far more than the
+//!   base model: with the base's sd its fit had a loss of 999 on 4 regions and an interval over the
+//!   whole grid. Scoring every candidate with the best one's sd instead hid a wall friction: a
+//!   jamming passive crystal at μ_w 0.36 scatters its wall friction ratio ×46, and that sd made
+//!   the base model's z of −36 on that region −0.8.)
 //! * **Acceptance**: [`CandidateResult::passes_acceptance`], the direct shear rule: the held-out
 //!   loss improves by more than 2 SE and the BIC agrees; otherwise `none`.
 
@@ -45,6 +49,7 @@ use crate::optimise::{golden, profile_interval};
 use crate::wall_model::{
     realisation_spec, recorded_features, simulate, Target, WallCurve, WallDiagnoseConfig, WallHoldout,
 };
+use crate::wall_recording::WALL_NF;
 use rayon::prelude::*;
 use rodbox_scenarios::{Control, ScenarioError};
 use std::collections::HashMap;
@@ -64,7 +69,7 @@ pub(crate) struct WallFit {
     /// The final model's curve per key (one realisation).
     pub final_curves: Vec<WallCurve>,
     /// The sd of each recording's regions the verdict used (see [`fit_wall`]).
-    pub sd: Vec<[f64; 5]>,
+    pub sd: Vec<[f64; WALL_NF]>,
     pub simulations: usize,
     pub notes: Vec<String>,
 }
@@ -105,15 +110,15 @@ impl Evaluator<'_> {
 
     /// Region values of recording `i` at `p` on packing seed `seed`: its key's curve as its
     /// instrument would have recorded it (+∞ where the run failed).
-    fn features(&self, i: usize, p: &Params, seed: u64) -> Result<[f64; 5], DiagnoseError> {
+    fn features(&self, i: usize, p: &Params, seed: u64) -> Result<[f64; WALL_NF], DiagnoseError> {
         let t = &self.targets[i];
         let c = self.curve(t.key, p, seed)?;
-        Ok(recorded_features(&c, &t.inst, t.qk, t.active))
+        Ok(recorded_features(&c, &t.inst, t.q, t.active))
     }
 
     /// z of every region of the recordings `set` at each of `points` against the sd `sd` (one
     /// per target), on the first scatter seed (parallel over points and keys, collected in order).
-    fn z(&self, set: &[usize], points: &[Params], sd: &[[f64; 5]]) -> Result<Vec<Vec<f64>>, DiagnoseError> {
+    fn z(&self, set: &[usize], points: &[Params], sd: &[[f64; WALL_NF]]) -> Result<Vec<Vec<f64>>, DiagnoseError> {
         let mut ks: Vec<usize> = set.iter().map(|&i| self.targets[i].key).collect();
         ks.sort_unstable();
         ks.dedup();
@@ -121,7 +126,7 @@ impl Evaluator<'_> {
         // each recording's features on its own instrument from the memo
         let jobs: Vec<(usize, Params)> = points.iter().flat_map(|p| ks.iter().map(move |&k| (k, *p))).collect();
         jobs.par_iter().map(|(k, p)| self.curve(*k, p, self.cfg.seed).map(|_| ())).collect::<Result<(), _>>()?;
-        let feats: Vec<Vec<[f64; 5]>> = points
+        let feats: Vec<Vec<[f64; WALL_NF]>> = points
             .iter()
             .map(|p| set.iter().map(|&i| self.features(i, p, self.cfg.seed)).collect::<Result<_, _>>())
             .collect::<Result<_, _>>()?;
@@ -133,7 +138,7 @@ impl Evaluator<'_> {
                         let t = &self.targets[i];
                         let f = feats[pi][si];
                         let s = sd[i];
-                        (0..5).filter(move |&j| s[j].is_finite()).map(move |j| (f[j] - t.features[j]) / s[j])
+                        (0..WALL_NF).filter(move |&j| s[j].is_finite()).map(move |j| (f[j] - t.features[j]) / s[j])
                     })
                     .collect()
             })
@@ -172,24 +177,29 @@ pub(crate) fn fit_wall(
     let heldout: Vec<usize> = (0..targets.len()).filter(|&i| targets[i].active == held_active).collect();
     let fitted: Vec<usize> = (0..targets.len()).filter(|&i| targets[i].active != held_active).collect();
     let ev = Evaluator { cfg, keys, targets, ctl, memo: Mutex::new(HashMap::new()), count: AtomicUsize::new(0) };
-    let sd0: Vec<[f64; 5]> = targets.iter().map(|t| t.sd).collect();
-    let mut notes = Vec::new();
+    let sd0: Vec<[f64; WALL_NF]> = targets.iter().map(|t| t.sd).collect();
+    let mut notes: Vec<String> = Vec::new();
     ctl.report(0.3, "wall fit: base model");
     let mut f = WallFitter { cfg, ev, fitted, heldout, pb: Params::base(0.0, 0.0), k_base: 0.0 };
     let base_mu = f.base_model(&sd0, &mut notes)?;
     let evaluated = f.candidates(&sd0, &mut notes)?;
-    let (mut results, mut zb) = f.score(&evaluated, &sd0)?;
-    let mut sd = sd0.clone();
-    if let Some((best, pc, _, _)) = results.first() {
-        ctl.report(0.9, "wall fit: scatter at the fit");
-        if let Some(note) = f.scatter_at_fit(best, pc, &mut sd)? {
-            notes.push(note);
-            (results, zb) = f.score(&evaluated, &sd)?;
-        }
+    let (mut results, zb) = f.score(&evaluated, &sd0)?;
+    ctl.report(0.9, "wall fit: scatter at each fit");
+    let mut own_sd = Vec::with_capacity(results.len());
+    for r in results.iter_mut() {
+        let (sd_c, note) = f.scatter_at_fit(&r.0, &r.1, &sd0)?;
+        notes.extend(note);
+        f.rescore(r, &sd_c, &sd0, &zb)?;
+        own_sd.push(sd_c);
     }
+    let mut order: Vec<usize> = (0..results.len()).collect();
+    order.sort_by(|&a, &b| results[a].0.fitted_loss.total_cmp(&results[b].0.fitted_loss));
+    let mut results: Vec<Scored> = order.iter().map(|&i| results[i].clone()).collect();
+    let own_sd: Vec<Vec<[f64; WALL_NF]>> = order.iter().map(|&i| own_sd[i].clone()).collect();
     let [zb_fit, zb_ho] = zb;
     mark_indistinguishable(&mut results);
     let (missing, pfinal, fitted_params) = f.verdict(&mut results, &base_mu);
+    let sd = if missing == "none" { sd0.clone() } else { own_sd[0].clone() };
     let candidates: Vec<CandidateResult> = results.iter().map(|r| r.0.clone()).collect();
     let also = also_consistent(&candidates);
     let zf_fit = f.ev.z(&f.fitted, &[pfinal], &sd)?.remove(0);
@@ -237,13 +247,17 @@ fn mark_indistinguishable(results: &mut [Scored]) {
 
 impl WallFitter<'_> {
     /// Loss of the fitted recordings at `p` against the sd `sd`.
-    fn fitted_loss(&self, p: Params, sd: &[[f64; 5]]) -> Result<f64, DiagnoseError> {
+    fn fitted_loss(&self, p: Params, sd: &[[f64; WALL_NF]]) -> Result<f64, DiagnoseError> {
         Ok(loss(&self.ev.z(&self.fitted, &[p], sd)?[0]))
     }
 
     /// Stage 1, the base model: the scenario's μ, or μ by golden section on the fitted branch
     /// with `calibrate_mu`. Sets `pb` and `k_base`; returns μ as a fitted parameter.
-    fn base_model(&mut self, sd0: &[[f64; 5]], notes: &mut Vec<String>) -> Result<FittedParameter, DiagnoseError> {
+    fn base_model(
+        &mut self,
+        sd0: &[[f64; WALL_NF]],
+        notes: &mut Vec<String>,
+    ) -> Result<FittedParameter, DiagnoseError> {
         let cfg = self.cfg;
         let mu0 = cfg.scenario.model.material.contact.mu();
         let p0 = Params::base(mu0, cfg.scenario.wall_friction);
@@ -270,7 +284,7 @@ impl WallFitter<'_> {
     /// magnitude (with the base's sd). Returns every candidate's evaluated points.
     fn candidates(
         &self,
-        sd0: &[[f64; 5]],
+        sd0: &[[f64; WALL_NF]],
         notes: &mut Vec<String>,
     ) -> Result<Vec<(Candidate, Vec<Params>)>, DiagnoseError> {
         let (cfg, pb) = (self.cfg, self.pb);
@@ -320,7 +334,7 @@ impl WallFitter<'_> {
     fn score(
         &self,
         evaluated: &[(Candidate, Vec<Params>)],
-        sd: &[[f64; 5]],
+        sd: &[[f64; WALL_NF]],
     ) -> Result<(Vec<Scored>, [Vec<f64>; 2]), DiagnoseError> {
         let (pb, k_base) = (self.pb, self.k_base);
         let zb_fit = self.ev.z(&self.fitted, &[pb], sd)?.remove(0);
@@ -358,56 +372,84 @@ impl WallFitter<'_> {
         Ok((out, [zb_fit, zb_ho]))
     }
 
-    /// Stage 4, the scatter at the best candidate's fitted point `pc`: run on every scatter seed;
-    /// where its realisations scatter more than the base model's, that variance replaces the
-    /// base's in `sd`. Returns the note saying so, where `sd` changed.
+    /// Stage 4, the scatter at a candidate's fitted point `pc`: run on every scatter seed; where
+    /// its realisations scatter more than the base model's, that variance replaces the base's in
+    /// a copy of `sd0`. Returns that sd and, where it changed, the note saying so.
     fn scatter_at_fit(
         &self,
-        best: &CandidateResult,
+        c: &CandidateResult,
         pc: &Params,
-        sd: &mut [[f64; 5]],
-    ) -> Result<Option<String>, DiagnoseError> {
+        sd0: &[[f64; WALL_NF]],
+    ) -> Result<(Vec<[f64; WALL_NF]>, Option<String>), DiagnoseError> {
         let (cfg, ev) = (self.cfg, &self.ev);
-        let sd0 = sd.to_vec();
+        let mut sd = sd0.to_vec();
         let ns = cfg.scatter_seeds.max(2) as u64;
         let jobs: Vec<(usize, u64)> = (0..ev.keys.len()).flat_map(|k| (0..ns).map(move |s| (k, s))).collect();
         jobs.par_iter().map(|&(k, s)| ev.curve(k, pc, cfg.seed + s).map(|_| ())).collect::<Result<(), _>>()?;
-        let feats: Vec<[f64; 5]> = (0..ev.targets.len())
+        let feats: Vec<[f64; WALL_NF]> = (0..ev.targets.len())
             .flat_map(|i| (0..ns).map(move |s| (i, s)))
             .map(|(i, s)| ev.features(i, pc, cfg.seed + s))
             .collect::<Result<_, _>>()?;
         let mut raised = Vec::new();
         for (i, t) in ev.targets.iter().enumerate() {
-            for j in (0..5).filter(|&j| sd0[i][j].is_finite()) {
+            for j in (0..WALL_NF).filter(|&j| sd0[i][j].is_finite()) {
                 let v: Vec<f64> =
                     (0..ns as usize).map(|s| feats[i * ns as usize + s][j]).filter(|x| x.is_finite()).collect();
                 let (_, var) = mean_var(&v);
-                if var.is_nan() {
+                let vb = if t.var_sim[j].is_finite() { t.var_sim[j] } else { 0.0 };
+                if var.is_nan() || var <= vb {
                     continue;
                 }
-                let vb = if t.var_sim[j].is_finite() { t.var_sim[j] } else { 0.0 };
-                if var > vb {
-                    sd[i][j] = (sd0[i][j].powi(2) + 2.0 * (var - vb)).sqrt();
-                    if sd[i][j] > 1.5 * sd0[i][j] {
-                        raised.push(format!(
-                            "{} {} ×{:.1}",
-                            if t.active { "active" } else { "passive" },
-                            crate::wall_recording::WALL_FEATURE_NAMES[j],
-                            sd[i][j] / sd0[i][j]
-                        ));
-                    }
+                sd[i][j] = (sd0[i][j].powi(2) + 2.0 * (var - vb)).sqrt();
+                if sd[i][j] > 1.5 * sd0[i][j] {
+                    raised.push(format!(
+                        "{} {} ×{:.1}",
+                        if t.active { "active" } else { "passive" },
+                        crate::wall_recording::WALL_FEATURE_NAMES[j],
+                        sd[i][j] / sd0[i][j]
+                    ));
                 }
             }
         }
-        Ok((sd != &sd0[..]).then(|| {
+        let note = (sd != sd0).then(|| {
             format!(
-                "the best candidate's fit ({} {:.4}) scatters more between packing realisations than the base model; \
-                 its variance replaced the base's where larger, and every candidate was scored again with it{}",
-                best.name,
-                best.value,
+                "{} {:.4} scatters more between packing realisations than the base model; it is scored with its own \
+                 variance where larger, and pays ln(sd²/sd_base²) per region for it{}",
+                c.name,
+                c.value,
                 if raised.is_empty() { String::new() } else { format!(" (sd raised: {})", raised.join(", ")) }
             )
-        }))
+        });
+        Ok((sd, note))
+    }
+
+    /// A candidate scored again on its own sd `sd_c` (its realisations' scatter at its fit), the
+    /// base model on `sd0` (its z `zb`, fitted and held out): each loss is the Gaussian deviance
+    /// relative to the base's sd, Σ z² + Σ ln(sd_c²/sd0²), so a candidate is not rewarded for
+    /// making the rig more chaotic. The interval stays the profile's on the common sd.
+    fn rescore(
+        &self,
+        r: &mut Scored,
+        sd_c: &[[f64; WALL_NF]],
+        sd0: &[[f64; WALL_NF]],
+        zb: &[Vec<f64>; 2],
+    ) -> Result<(), DiagnoseError> {
+        let penalty = |set: &[usize]| -> f64 {
+            set.iter()
+                .flat_map(|&i| (0..WALL_NF).filter(move |&j| sd0[i][j].is_finite()).map(move |j| (i, j)))
+                .map(|(i, j)| (sd_c[i][j] / sd0[i][j]).powi(2).ln())
+                .sum()
+        };
+        let zc_fit = self.ev.z(&self.fitted, &[r.1], sd_c)?.remove(0);
+        let zc_ho = self.ev.z(&self.heldout, &[r.1], sd_c)?.remove(0);
+        let (lfit, pen_ho) = (loss(&zc_fit) + penalty(&self.fitted), penalty(&self.heldout));
+        let (md, se) = paired_gain(&zb[1], &zc_ho);
+        let nfit = zb[0].iter().filter(|v| v.is_finite()).count();
+        let bic = bic(loss(&zb[0]), lfit, self.k_base, nfit);
+        let interval = r.0.interval;
+        r.0 = CandidateResult::new(r.2, &r.1, interval, lfit, loss(&zc_ho) + pen_ho, (md - pen_ho, se), bic);
+        r.3 = zc_fit.into_iter().chain(zc_ho).collect();
+        Ok(())
     }
 
     /// Stage 5, the verdict: the best candidate if it passes the acceptance rule. Returns

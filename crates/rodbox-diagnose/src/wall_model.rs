@@ -9,6 +9,7 @@
 use crate::candidate::{apply_contact, apply_wall_rig, Candidate, Params};
 use crate::error::DiagnoseError;
 use crate::features::Instrument;
+use crate::wall_recording::WALL_NF;
 use rodbox_scenarios::wall::{self, BackfillPacking, WallMode, WallTestSpec};
 use rodbox_scenarios::Control;
 use serde::{Deserialize, Serialize};
@@ -138,22 +139,25 @@ impl Default for WallDiagnoseConfig {
     }
 }
 
-/// A curve (wall displacement in mm, + away from the backfill, and K).
+/// A curve (wall displacement in mm, + away from the backfill, K and the vertical wall force).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct WallCurve {
     /// Wall displacement (mm).
     pub u_mm: Vec<f64>,
     /// Earth-pressure coefficient K (-).
     pub k: Vec<f64>,
+    /// The vertical wall force in K's normalisation (-); empty where not recorded.
+    #[serde(default)]
+    pub kv: Vec<f64>,
 }
 
 /// Region values of a wall curve on a given branch: [`crate::wall_recording::wall_features`], with the branch-dependent
 /// regions (plateau or peak, mobilisation) recomputed by the same rules when the K-based reading
 /// of the branch differs from `active`. Where the running mean of K never covers 90 % of the way
 /// from K0 to the branch's extreme (the extreme lies on K0's other side), the mobilisation
-/// displacement is the |u| of the extreme.
-pub fn branch_features(u_mm: &[f64], k: &[f64], active: bool) -> [f64; 5] {
-    crate::wall_recording::wall_features_on(u_mm, k, Some(active)).values
+/// displacement is the |u| of the extreme. `kv` is the vertical force (empty: none recorded).
+pub fn branch_features(u_mm: &[f64], k: &[f64], kv: &[f64], active: bool) -> [f64; WALL_NF] {
+    crate::wall_recording::wall_features_on(u_mm, k, kv, Some(active)).values
 }
 
 /// Median |Δu| between samples (mm), 0 for fewer than 2 samples.
@@ -237,6 +241,8 @@ pub(crate) fn simulate(
     let b = r.branches.first().ok_or_else(|| DiagnoseError::Input("the wall test ran no branch".into()))?;
     let ratio = b.curve.column("displacement_ratio").unwrap_or_default();
     let k = b.curve.column("k_h").unwrap_or_default();
+    let to_k = 2.0 / (r.unit_weight_n_per_m3 * r.height_m * r.height_m * spec.model.material.thickness);
+    let kv: Vec<f64> = b.curve.column("wall_vertical_force_n").unwrap_or_default().iter().map(|f| f * to_k).collect();
     let u: Vec<f64> = ratio.iter().map(|x| x * r.height_m * 1e3).collect();
     let tol = 0.5 * spacing(&u);
     let keep = u.iter().take_while(|x| x.abs() <= umax_mm + tol).count();
@@ -245,32 +251,41 @@ pub(crate) fn simulate(
     if reached + tol < umax_mm {
         notes.push(format!("the simulation reached {reached:.4} mm of the recording's {umax_mm:.4} mm"));
     }
-    // the settled state before the wall moves (K0 of the at-rest window), as a recording's first record
+    // the settled state before the wall moves (K0 of the at-rest window), as a recording's first
+    // record; its vertical force is the first moving record's (only the last third is compared)
     let mut cu = vec![0.0];
     cu.extend_from_slice(&u[..keep]);
     let mut ck = vec![r.k0];
     ck.extend_from_slice(&k[..keep]);
-    Ok((WallCurve { u_mm: cu, k: ck }, notes))
+    let mut ckv = Vec::new();
+    if kv.len() >= keep && keep > 0 {
+        ckv.push(kv[0]);
+        ckv.extend_from_slice(&kv[..keep]);
+    }
+    Ok((WallCurve { u_mm: cu, k: ck, kv: ckv }, notes))
 }
 
 /// A simulated curve as the recording's instrument would have recorded it: K sampled at the
 /// recording's |u| (`inst`, abscissae as magnitudes along the wall's path), each record the mean
-/// over its window, quantised at `qk` ([`Instrument::record`]). Empty where the run failed.
-pub(crate) fn as_recorded(c: &WallCurve, inst: &Instrument, qk: f64) -> WallCurve {
+/// over its window, K quantised at `q[0]` and the vertical force at `q[1]`
+/// ([`Instrument::record`]). Empty where the run failed.
+pub(crate) fn as_recorded(c: &WallCurve, inst: &Instrument, q: [f64; 2]) -> WallCurve {
     if c.u_mm.is_empty() {
         return WallCurve::default();
     }
     let ua: Vec<f64> = c.u_mm.iter().map(|x| x.abs()).collect();
-    WallCurve { u_mm: inst.at_mm.clone(), k: inst.record(&ua, &c.k, qk) }
+    let kv = if c.kv.len() == c.u_mm.len() { inst.record(&ua, &c.kv, q[1]) } else { Vec::new() };
+    WallCurve { u_mm: inst.at_mm.clone(), k: inst.record(&ua, &c.k, q[0]), kv }
 }
 
-/// The region values of a simulated curve on the recording's instrument (+∞ where the run failed).
-pub(crate) fn recorded_features(c: &WallCurve, inst: &Instrument, qk: f64, active: bool) -> [f64; 5] {
+/// The region values of a simulated curve on the recording's instrument (quanta `q` of K and the
+/// vertical force; +∞ where the run failed).
+pub(crate) fn recorded_features(c: &WallCurve, inst: &Instrument, q: [f64; 2], active: bool) -> [f64; WALL_NF] {
     if c.u_mm.is_empty() {
-        return [f64::INFINITY; 5];
+        return [f64::INFINITY; WALL_NF];
     }
-    let r = as_recorded(c, inst, qk);
-    branch_features(&r.u_mm, &r.k, active)
+    let r = as_recorded(c, inst, q);
+    branch_features(&r.u_mm, &r.k, &r.kv, active)
 }
 
 /// One recording as the fit sees it.
@@ -282,14 +297,14 @@ pub(crate) struct Target {
     pub active: bool,
     /// The recording's instrument: a simulated curve is compared as it would have recorded it.
     pub inst: Instrument,
-    /// The recording's K quantum (0: not quantised).
-    pub qk: f64,
+    /// The recording's quanta of K and of the vertical force (0: not quantised).
+    pub q: [f64; 2],
     /// Recorded region values.
-    pub features: [f64; 5],
+    pub features: [f64; WALL_NF],
     /// sd of one evaluation's residual per region (NaN: the region is not compared).
-    pub sd: [f64; 5],
+    pub sd: [f64; WALL_NF],
     /// The base model's realisation variance per region (its part `2·var` of `sd²`).
-    pub var_sim: [f64; 5],
+    pub var_sim: [f64; WALL_NF],
 }
 
 /// The scenario with the parameters `p`: the contact law ([`apply_contact`]), the rig candidates

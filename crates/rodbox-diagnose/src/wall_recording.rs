@@ -7,9 +7,13 @@
 //! a passive test has negative displacements, or positive ones with `passive` in the file name
 //! is *not* guessed: give the sign), and either the horizontal wall force (`wall_force_N`, `_kN`,
 //! `_MN`) or the earth-pressure coefficient itself (a column `k`, `k_h`, `K [-]`, dimensionless).
+//! A two-axis load cell's vertical wall force (`wall_vertical_force_N`, or `k_v` in K's
+//! normalisation) is read where present: it is what a wall's friction carries, the one quantity
+//! that tells wall friction from everything else that lowers or raises K.
 //! A force is turned into `K = 2F/(γ·H²·t)` with the backfill's unit weight γ, height H and the rod
 //! length t ([`WallNorm`], from the scenario), as rodbox's own wall test does. Overrides
-//! `wall_displacement=HEADER`, `wall_force=HEADER`, `k=HEADER` map other labs' names. Errors
+//! `wall_displacement=HEADER`, `wall_force=HEADER`, `k=HEADER`, `wall_vertical_force=HEADER`,
+//! `k_v=HEADER` map other labs' names. Errors
 //! name the file and the column ([`RecordingError`]).
 //!
 //! These features are what the wall test's diagnosis compares ([`crate::wall_diagnose`]: it
@@ -38,6 +42,10 @@ pub struct WallRecording {
     pub u_mm: Vec<f64>,
     /// Earth-pressure coefficient.
     pub k: Vec<f64>,
+    /// The vertical wall force (+ up or down: only its magnitude is compared) in K's
+    /// normalisation, `2F_v/(γ·H²·t)`; empty where the recording has no such column.
+    #[serde(default)]
+    pub kv: Vec<f64>,
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -45,6 +53,8 @@ enum Q {
     Displacement,
     Force,
     K,
+    VForce,
+    Kv,
 }
 
 impl Q {
@@ -53,6 +63,8 @@ impl Q {
             Q::Displacement => "wall_displacement",
             Q::Force => "wall_force",
             Q::K => "k",
+            Q::VForce => "wall_vertical_force",
+            Q::Kv => "k_v",
         }
     }
     fn aliases(self) -> &'static [&'static str] {
@@ -60,6 +72,8 @@ impl Q {
             Q::Displacement => &["wall_displacement", "displacement", "wall_disp", "disp", "dx"],
             Q::Force => &["wall_force", "force", "horizontal_force", "fx"],
             Q::K => &["k", "k_h", "earth_pressure_coefficient"],
+            Q::VForce => &["wall_vertical_force", "vertical_force", "wall_shear_force", "fy"],
+            Q::Kv => &["k_v"],
         }
     }
     fn factor(self, unit: &str) -> Option<f64> {
@@ -72,13 +86,13 @@ impl Q {
                 "um" | "µm" => Some(1e-3),
                 _ => None,
             },
-            Q::Force => match u.as_str() {
+            Q::Force | Q::VForce => match u.as_str() {
                 "n" => Some(1.0),
                 "kn" => Some(1e3),
                 "mn" => Some(1e6),
                 _ => None,
             },
-            Q::K => match u.as_str() {
+            Q::K | Q::Kv => match u.as_str() {
                 "" | "-" | "1" => Some(1.0),
                 _ => None,
             },
@@ -87,8 +101,9 @@ impl Q {
     fn allowed(self) -> &'static str {
         match self {
             Q::Displacement => "m, mm, cm, um",
-            Q::Force => "N, kN, MN",
+            Q::Force | Q::VForce => "N, kN, MN",
             Q::K => "no unit (`k`, `k_h`, `k [-]`)",
+            Q::Kv => "no unit (`k_v`, `k_v [-]`)",
         }
     }
 }
@@ -102,8 +117,9 @@ fn column(cols: &[String], q: Q, overrides: &[(String, usize)]) -> Option<usize>
     cols.iter().position(|c| {
         let (base, unit) = split_unit(c);
         let whole = c.trim().to_lowercase();
-        q.aliases().contains(&base.as_str()) && (q != Q::K || q.factor(&unit).is_some())
-            || (q == Q::K && q.aliases().contains(&whole.as_str()))
+        let unitless = matches!(q, Q::K | Q::Kv);
+        q.aliases().contains(&base.as_str()) && (!unitless || q.factor(&unit).is_some())
+            || (unitless && q.aliases().contains(&whole.as_str()))
     })
 }
 
@@ -122,8 +138,8 @@ pub fn parse_wall_recording(
     for o in overrides {
         let bad = |m: String| RecordingError::BadOverride { file: file.clone(), spec: o.clone(), message: m };
         let (q, h) = o.split_once('=').ok_or_else(|| bad("expected quantity=HEADER".into()))?;
-        if ![Q::Displacement, Q::Force, Q::K].iter().any(|x| x.key() == q.trim()) {
-            return Err(bad("quantity must be wall_displacement, wall_force or k".into()));
+        if ![Q::Displacement, Q::Force, Q::K, Q::VForce, Q::Kv].iter().any(|x| x.key() == q.trim()) {
+            return Err(bad("quantity must be wall_displacement, wall_force, k, wall_vertical_force or k_v".into()));
         }
         let k = cols
             .iter()
@@ -133,7 +149,7 @@ pub fn parse_wall_recording(
     }
     let unit_factor = |q: Q, k: usize| -> Result<f64, RecordingError> {
         // a unitless K column: the whole header is the name (`k`, `k_h`)
-        if q == Q::K && q.aliases().contains(&cols[k].trim().to_lowercase().as_str()) {
+        if matches!(q, Q::K | Q::Kv) && q.aliases().contains(&cols[k].trim().to_lowercase().as_str()) {
             return Ok(1.0);
         }
         let unit = split_unit(&cols[k]).1;
@@ -144,6 +160,10 @@ pub fn parse_wall_recording(
             quantity: q.key().into(),
             allowed: q.allowed().into(),
         })
+    };
+    let norm_factor = |k: usize| -> Result<f64, RecordingError> {
+        let n = norm.ok_or_else(|| RecordingError::NeedsNorm { file: file.clone(), column: cols[k].clone() })?;
+        Ok(2.0 / (n.unit_weight_n_per_m3 * n.height_m * n.height_m * n.thickness_m))
     };
     let cu = column(cols, Q::Displacement, &ov).ok_or_else(|| RecordingError::MissingColumn {
         file: file.clone(),
@@ -160,12 +180,16 @@ pub fn parse_wall_recording(
                 quantity: "wall_force or k".into(),
                 header: header.clone(),
             })?;
-            let f = unit_factor(Q::Force, k)?;
-            let n = norm.ok_or_else(|| RecordingError::NeedsNorm { file: file.clone(), column: cols[k].clone() })?;
-            (k, f * 2.0 / (n.unit_weight_n_per_m3 * n.height_m * n.height_m * n.thickness_m))
+            (k, unit_factor(Q::Force, k)? * norm_factor(k)?)
         }
     };
-    let mut rec = WallRecording { name: file.clone(), u_mm: vec![], k: vec![] };
+    // the vertical force, if recorded: as k_v, or as a force in K's normalisation
+    let cv = match (column(cols, Q::Kv, &ov), column(cols, Q::VForce, &ov)) {
+        (Some(k), _) => Some((k, unit_factor(Q::Kv, k)?)),
+        (None, Some(k)) => Some((k, unit_factor(Q::VForce, k)? * norm_factor(k)?)),
+        (None, None) => None,
+    };
+    let mut rec = WallRecording { name: file.clone(), u_mm: vec![], k: vec![], kv: vec![] };
     // the displacement may carry the branch's sign or be a magnitude: |u| must grow
     let mut u_abs = Vec::with_capacity(table.rows.len());
     for row in &table.rows {
@@ -174,6 +198,9 @@ pub fn parse_wall_recording(
         u_abs.push(u.abs());
         rec.u_mm.push(u * fu);
         rec.k.push(num(ck)? * fk);
+        if let Some((c, f)) = cv {
+            rec.kv.push(num(c)? * f);
+        }
     }
     crate::recording::check_abscissa(&file, &cols[cu], "|wall displacement|", &u_abs, &table.rows)?;
     if rec.u_mm.len() < 3 {
@@ -211,11 +238,15 @@ pub fn k0_records(u_mm: &[f64]) -> usize {
     }
 }
 
+/// Number of wall features.
+pub const WALL_NF: usize = 6;
 /// Names of the wall features, in [`WallFeatures::values`] order.
-pub const WALL_FEATURE_NAMES: [&str; 5] =
-    ["k0", "mobilisation_displacement", "active_plateau", "passive_peak", "residual"];
+pub const WALL_FEATURE_NAMES: [&str; WALL_NF] =
+    ["k0", "mobilisation_displacement", "active_plateau", "passive_peak", "residual", "wall_friction_ratio"];
 /// Units of the wall features.
-pub const WALL_FEATURE_UNITS: [&str; 5] = ["-", "mm", "-", "-", "-"];
+pub const WALL_FEATURE_UNITS: [&str; WALL_NF] = ["-", "mm", "-", "-", "-", "-"];
+/// Index of the wall friction ratio in [`WALL_FEATURE_NAMES`].
+pub const FRICTION_RATIO: usize = 5;
 
 /// Region features of one wall curve (NaN where a region does not apply: no passive peak on an
 /// active branch and vice versa).
@@ -223,8 +254,9 @@ pub const WALL_FEATURE_UNITS: [&str; 5] = ["-", "mm", "-", "-", "-"];
 pub struct WallFeatures {
     /// `true` for an active branch (K falls below K0), `false` for a passive one.
     pub active: bool,
-    /// K0, mobilisation displacement (mm), active plateau, passive peak, residual.
-    pub values: [f64; 5],
+    /// K0, mobilisation displacement (mm), active plateau, passive peak, residual, wall
+    /// friction ratio.
+    pub values: [f64; WALL_NF],
 }
 
 /// Region features of a wall curve (u in mm, + away from the backfill, and K):
@@ -241,18 +273,49 @@ pub struct WallFeatures {
 /// * `passive_peak`: the highest 5-sample running mean of K, K0 included;
 /// * `mobilisation_displacement`: the first |u| at which K has covered 90 % of the way from K0 to
 ///   the plateau (active) or the peak (passive); |u| of the first record where the extreme is K0;
-/// * `residual`: mean K over the last third of |u|.
-pub fn wall_features(u_mm: &[f64], k: &[f64]) -> WallFeatures {
-    wall_features_on(u_mm, k, None)
+/// * `residual`: mean K over the last third of |u|;
+/// * `wall_friction_ratio`: [`friction_ratio`] over the moving records, NaN without a vertical
+///   force (`kv` empty).
+pub fn wall_features(u_mm: &[f64], k: &[f64], kv: &[f64]) -> WallFeatures {
+    wall_features_on(u_mm, k, kv, None)
+}
+
+/// The wall friction the backfill mobilises along the wall's path, `|Σ F_v| / Σ F_h` over the
+/// moving records ([`moving_records`]): tan δ of the wall's mean resultant, 0 on a frictionless
+/// wall and at most its friction coefficient. The whole path, not its end: a lattice backfill
+/// mobilises its wall friction as its wedge forms and may then stop sliding along the wall
+/// (rodbox and LAMMPS alike, μ_w 0.2 on the active branch: tan δ ≈ 0.17 over the first 0.2 mm,
+/// ≈ 0.01 over the last third of 1 mm). The magnitude, so a load cell's sign convention for F_v
+/// does not matter (active and passive branches mobilise it in opposite directions). NaN where
+/// `kv` (F_v in K's normalisation) does not cover the curve.
+pub fn friction_ratio(u_mm: &[f64], k: &[f64], kv: &[f64]) -> f64 {
+    let n = u_mm.len().min(k.len());
+    if n == 0 || kv.len() < n {
+        return f64::NAN;
+    }
+    let moving = moving_records(&u_mm[..n]);
+    let (sv, sh) = moving.fold((0.0, 0.0), |(v, h), i| (v + kv[i], h + k[i]));
+    if sh > 0.0 {
+        sv.abs() / sh
+    } else {
+        f64::NAN
+    }
+}
+
+/// The records after the at-rest ones ([`at_rest_records`], where the curve starts at rest
+/// ([`starts_at_rest`]); every record otherwise).
+pub fn moving_records(u_mm: &[f64]) -> std::ops::Range<usize> {
+    let rest = if starts_at_rest(u_mm) { at_rest_records(u_mm) } else { 0 };
+    rest.min(u_mm.len())..u_mm.len()
 }
 
 /// [`wall_features`] on a given branch (`Some(true)`: active) instead of the one read from K
 /// (`None`). Where the running mean of K never covers 90 % of the way from K0 to the branch's
 /// extreme (the extreme lies on K0's other side, as on a model's active curve that dips at its
 /// first sample and then rises), the mobilisation displacement is the |u| of the extreme.
-pub fn wall_features_on(u_mm: &[f64], k: &[f64], branch: Option<bool>) -> WallFeatures {
+pub fn wall_features_on(u_mm: &[f64], k: &[f64], kv: &[f64], branch: Option<bool>) -> WallFeatures {
     let n = u_mm.len().min(k.len());
-    let nan = WallFeatures { active: branch.unwrap_or(true), values: [f64::NAN; 5] };
+    let nan = WallFeatures { active: branch.unwrap_or(true), values: [f64::NAN; WALL_NF] };
     if n < 3 {
         return nan;
     }
@@ -280,5 +343,5 @@ pub fn wall_features_on(u_mm: &[f64], k: &[f64], branch: Option<bool>) -> WallFe
             .map(|i| u_mm[i].abs())
             .unwrap_or(f64::NAN)
     };
-    WallFeatures { active, values: [k0, mob, plateau, peak, residual] }
+    WallFeatures { active, values: [k0, mob, plateau, peak, residual, friction_ratio(u_mm, k, kv)] }
 }

@@ -189,7 +189,7 @@ fn unreadable_or_unusable_recordings_name_the_column() {
     let e = diagnose_wall(&cfg, &[still], &Control::default()).unwrap_err().to_string();
     assert!(e.contains("still.csv") && e.contains("wall_displacement"), "{e}");
     let bad = WallDiagnoseConfig { model_tolerance: 1.5, ..cfg };
-    let r = WallRecording { name: "r.csv".into(), u_mm: vec![0.0, 0.1, 0.2], k: vec![0.5, 0.4, 0.3] };
+    let r = WallRecording { name: "r.csv".into(), u_mm: vec![0.0, 0.1, 0.2], k: vec![0.5, 0.4, 0.3], kv: vec![] };
     let e = diagnose_wall(&bad, &[r], &Control::default()).unwrap_err().to_string();
     assert!(e.contains("model_tolerance") && e.contains("1.5"), "{e}");
 }
@@ -200,9 +200,9 @@ fn branch_is_forced_when_k_reads_the_other_way() {
     // passive, the diagnosis compares it on the active branch
     let u: Vec<f64> = (0..=100).map(|i| i as f64 * 0.003).collect();
     let k: Vec<f64> = u.iter().map(|&x| 0.22 + 0.05 * x / 0.3 - 0.02 * (-x / 0.01).exp() + 0.02).collect();
-    let v = branch_features(&u, &k, true);
+    let v = branch_features(&u, &k, &[], true);
     assert!(v[3].is_nan() && v[2].is_finite(), "{v:?}");
     assert!(v[2] <= v[0] + 1e-12, "plateau {} above K0 {}", v[2], v[0]);
-    let p = branch_features(&u, &k, false);
+    let p = branch_features(&u, &k, &[], false);
     assert!(p[2].is_nan() && p[3] > p[0], "{p:?}");
 }

@@ -1,7 +1,7 @@
 //! Wall-test recordings: units and columns as the direct shear reader, K from a force, and the
 //! region features on analytic curves.
 
-use rodbox_diagnose::wall_recording::{parse_wall_recording, wall_features, WallNorm};
+use rodbox_diagnose::wall_recording::{friction_ratio, parse_wall_recording, wall_features, WallNorm};
 
 /// Active branch: K = Ka + (K0 − Ka)·exp(−u/u0); passive: K rises to a peak, then softens.
 fn active(u: f64) -> f64 {
@@ -52,9 +52,10 @@ fn units_force_to_k_and_errors_name_the_column() {
 fn wall_features_of_analytic_curves() {
     let u: Vec<f64> = (0..=300).map(|i| i as f64 * 0.01).collect();
     let k: Vec<f64> = u.iter().map(|&x| active(x)).collect();
-    let f = wall_features(&u, &k);
+    let f = wall_features(&u, &k, &[]);
     assert!(f.active);
-    let [k0, mob, plateau, peak, residual] = f.values;
+    let [k0, mob, plateau, peak, residual, ratio] = f.values;
+    assert!(ratio.is_nan(), "no vertical force recorded: no wall friction ratio");
     assert!((k0 - 0.5).abs() < 0.02, "k0 {k0}");
     assert!((plateau - active(3.0)).abs() < 1e-3, "plateau {plateau}");
     assert!(peak.is_nan());
@@ -64,10 +65,40 @@ fn wall_features_of_analytic_curves() {
     // passive branch: negative displacements, peak then softening
     let up: Vec<f64> = u.iter().map(|x| -x).collect();
     let kp: Vec<f64> = up.iter().map(|&x| passive(x)).collect();
-    let g = wall_features(&up, &kp);
+    let g = wall_features(&up, &kp, &[]);
     assert!(!g.active);
     let kmax = kp.iter().cloned().fold(f64::MIN, f64::max);
     assert!((g.values[3] - kmax).abs() < 0.01 * kmax, "peak {} vs {kmax}", g.values[3]);
     assert!(g.values[2].is_nan() && g.values[4] < g.values[3]);
     assert!(g.values[1] > 0.5 && g.values[1] < 2.0, "mobilisation {}", g.values[1]);
+}
+
+/// A two-axis load cell's vertical force is read (as a force with the norm, or as `k_v`), and the
+/// wall friction ratio is |Σ F_v| / Σ F_h over the moving records: the at-rest record left out,
+/// the sign of F_v immaterial; without the column the ratio is NaN.
+#[test]
+fn the_vertical_wall_force_gives_the_mobilised_wall_friction() {
+    let norm = WallNorm { unit_weight_n_per_m3: 2.0, height_m: 1.0, thickness_m: 1.0 };
+    // K = F here (2F/(γH²t) with γH²t = 2); F_v = -0.25 F_h while moving, 0.9 F_h at rest
+    let mut text = String::from("wall_displacement_mm,wall_force_N,wall_vertical_force_N\n0,1.0,0.9\n");
+    for i in 1..=30 {
+        let f = 1.0 - 0.01 * i as f64;
+        text.push_str(&format!("{},{f},{}\n", 0.1 * i as f64, -0.25 * f));
+    }
+    let r = parse_wall_recording(&text, "w.csv", Some(&norm), &[]).unwrap();
+    assert_eq!(r.kv.len(), r.k.len());
+    assert!((r.kv[1] + 0.25 * r.k[1]).abs() < 1e-12, "k_v in K's normalisation");
+    let ratio = wall_features(&r.u_mm, &r.k, &r.kv).values[5];
+    assert!((ratio - 0.25).abs() < 1e-12, "ratio {ratio}");
+    assert!((friction_ratio(&r.u_mm, &r.k, &r.kv) - 0.25).abs() < 1e-12);
+    // as k_v, under another name mapped by an override, the same ratio
+    let kv_text = text.replace("wall_force_N,wall_vertical_force_N", "k,tauw");
+    let r2 = parse_wall_recording(&kv_text, "w2.csv", None, &["k_v=tauw".into()]).unwrap();
+    assert!((wall_features(&r2.u_mm, &r2.k, &r2.kv).values[5] - 0.25).abs() < 1e-12);
+    // a force column without the norm is refused, naming the column
+    let e = parse_wall_recording(&text.replace("wall_force_N", "k"), "w3.csv", None, &[]).unwrap_err().to_string();
+    assert!(e.contains("wall_vertical_force_N"), "{e}");
+    // no column: no ratio
+    let plain = parse_wall_recording("wall_displacement_mm,k\n0,1\n1,0.9\n2,0.8\n", "w4.csv", None, &[]).unwrap();
+    assert!(plain.kv.is_empty() && wall_features(&plain.u_mm, &plain.k, &plain.kv).values[5].is_nan());
 }
