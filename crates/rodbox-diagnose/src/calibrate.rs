@@ -9,9 +9,9 @@
 
 use crate::candidate::Params;
 use crate::error::DiagnoseError;
-use crate::evaluate::{Engine, Scorer, SimCurve};
+use crate::evaluate::{loss_of, z_vec, Engine, Scorer, SimCurve};
 use crate::features::{mean_var, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
-use crate::optimise::{best_and_interval, golden, nelder_mead};
+use crate::optimise::{best_and_interval, golden, nelder_mead, parabola_min, realisation_interval};
 use rayon::prelude::*;
 
 /// The stiffness scale of the base calibration stays within exp(±this) (a factor 3 either way).
@@ -101,9 +101,52 @@ pub(crate) struct Base {
 }
 
 /// Stage 2: μ by golden section on `mu_range` (loss over the fitted curves `fit_idx`), its
-/// interval where the loss is below min + Δ·max(1, χ²_min/dof); then, with `stiffness_evals`,
-/// the joint (μ, stiffness) refinement ([`joint_stiffness`]).
+/// interval where the loss is below min + Δ·max(1, χ²_min/dof), widened by the realisation
+/// error ([`mu_realisation_error`]); then, with `stiffness_evals`, the joint (μ, stiffness)
+/// refinement ([`joint_stiffness`]), whose μ interval is widened the same way.
 pub(crate) fn base(sc: &Scorer, fit_idx: &[usize], p0: Params) -> Result<Base, DiagnoseError> {
+    let mut b = base_profile(sc, fit_idx, p0)?;
+    let estimates = mu_realisation_error(sc, fit_idx, &b)?;
+    b.mu_interval = realisation_interval(b.params.mu, b.mu_interval, &estimates);
+    Ok(b)
+}
+
+/// μ refitted on `interval_seeds` other packing seeds: the loss at μ·e^(−h), μ and μ·e^h on each
+/// seed (h twice the profile interval's half-width in ln μ, at least 2 %), the parabola's vertex
+/// (within those points) its estimate. Why: the profile interval measures the noise of one realisation's loss; another
+/// code's recording is another realisation, whose best μ moves with the packing (a LAMMPS null:
+/// μ 0.3927 in [0.3903, 0.3951] against the truth 0.3819). The spread of these refits is that
+/// realisation term, as the candidates' magnitudes carry it ([`crate::accept`]).
+fn mu_realisation_error(sc: &Scorer, fit_idx: &[usize], b: &Base) -> Result<Vec<f64>, DiagnoseError> {
+    let cfg = sc.eng.cfg;
+    let mu = b.params.mu;
+    let h = (b.mu_interval[1].ln() - b.mu_interval[0].ln()).max(0.02);
+    let pts: Vec<Params> = [-h, 0.0, h].iter().map(|d| Params { mu: mu * d.exp(), ..b.params }).collect();
+    let mut estimates = Vec::new();
+    for k in 1..=cfg.interval_seeds as u64 {
+        let seed = cfg.seed + 1000 * k;
+        let jobs: Vec<(usize, Params, u64)> =
+            pts.iter().flat_map(|&q| fit_idx.iter().map(move |&c| (c, q, seed))).collect();
+        let out = sc.eng.batch(&jobs)?;
+        let nf = fit_idx.len();
+        let prof: Vec<(f64, f64)> = (0..pts.len())
+            .map(|i| {
+                let l = (0..nf)
+                    .map(|j| {
+                        let c = fit_idx[j];
+                        loss_of(&z_vec(&sc.eng.feat(c, &out[i * nf + j]), &sc.rec[c], &sc.sd[c]))
+                    })
+                    .sum::<f64>();
+                (pts[i].mu.ln(), l)
+            })
+            .collect();
+        estimates.push(parabola_min(&prof).0.exp());
+    }
+    Ok(estimates)
+}
+
+/// [`base`] without the realisation error: μ's profile interval only.
+fn base_profile(sc: &Scorer, fit_idx: &[usize], p0: Params) -> Result<Base, DiagnoseError> {
     let cfg = sc.eng.cfg;
     let evals = golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| {
         Ok(sc.loss_cases(fit_idx, Params { mu, ..p0 })?.0)
