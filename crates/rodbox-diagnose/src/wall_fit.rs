@@ -189,7 +189,8 @@ pub(crate) fn fit_wall(
     for r in results.iter_mut() {
         let (sd_c, note) = f.scatter_at_fit(&r.0, &r.1, &sd0)?;
         notes.extend(note);
-        f.rescore(r, &sd_c, &sd0, &zb)?;
+        let pts = evaluated.iter().find(|e| e.0 == r.2).map_or(&[][..], |e| &e.1[..]);
+        f.rescore(r, pts, &sd_c, &sd0, &zb)?;
         own_sd.push(sd_c);
     }
     let mut order: Vec<usize> = (0..results.len()).collect();
@@ -341,23 +342,9 @@ impl WallFitter<'_> {
         let zb_ho = self.ev.z(&self.heldout, &[pb], sd)?.remove(0);
         let lb_fit = loss(&zb_fit);
         let nfit = zb_fit.iter().filter(|v| v.is_finite()).count();
-        let dof = (nfit as f64 - k_base - 1.0).max(1.0);
         let mut out = Vec::new();
         for (cand, pts) in evaluated {
-            let ls: Vec<f64> = self.ev.z(&self.fitted, pts, sd)?.iter().map(|z| loss(z)).collect();
-            // profile: the best evaluated point at each magnitude
-            let mut best: Vec<(f64, f64, Params)> = Vec::new();
-            for (p, &l) in pts.iter().zip(&ls) {
-                let m = cand.magnitude(p);
-                match best.iter_mut().find(|b| b.0 == m) {
-                    Some(b) if l < b.1 => *b = (m, l, *p),
-                    Some(_) => {}
-                    None => best.push((m, l, *p)),
-                }
-            }
-            let prof: Vec<(f64, f64)> = best.iter().map(|b| (b.0, b.1)).collect();
-            let (mbest, lfit, interval) = profile_interval(prof, &[], dof, self.cfg.interval_delta_chi2);
-            let pc = best.iter().find(|b| b.0 == mbest).map_or(pb, |b| b.2);
+            let (pc, lfit, interval) = self.profile(*cand, pts, sd, nfit)?;
             let zc_fit = self.ev.z(&self.fitted, &[pc], sd)?.remove(0);
             let zc_ho = self.ev.z(&self.heldout, &[pc], sd)?.remove(0);
             let bic = bic(lb_fit, lfit, k_base, nfit);
@@ -370,6 +357,32 @@ impl WallFitter<'_> {
         }
         out.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
         Ok((out, [zb_fit, zb_ho]))
+    }
+
+    /// The profile of candidate `cand` over its evaluated points `pts` on the sd `sd` (`nfit`
+    /// fitted residuals): the best point at each magnitude; returns the best point, its fitted
+    /// loss and the magnitude's interval ([`profile_interval`]).
+    fn profile(
+        &self,
+        cand: Candidate,
+        pts: &[Params],
+        sd: &[[f64; WALL_NF]],
+        nfit: usize,
+    ) -> Result<(Params, f64, [f64; 2]), DiagnoseError> {
+        let dof = (nfit as f64 - self.k_base - 1.0).max(1.0);
+        let ls: Vec<f64> = self.ev.z(&self.fitted, pts, sd)?.iter().map(|z| loss(z)).collect();
+        let mut best: Vec<(f64, f64, Params)> = Vec::new();
+        for (p, &l) in pts.iter().zip(&ls) {
+            let m = cand.magnitude(p);
+            match best.iter_mut().find(|b| b.0 == m) {
+                Some(b) if l < b.1 => *b = (m, l, *p),
+                Some(_) => {}
+                None => best.push((m, l, *p)),
+            }
+        }
+        let prof: Vec<(f64, f64)> = best.iter().map(|b| (b.0, b.1)).collect();
+        let (mbest, lfit, interval) = profile_interval(prof, &[], dof, self.cfg.interval_delta_chi2);
+        Ok((best.iter().find(|b| b.0 == mbest).map_or(self.pb, |b| b.2), lfit, interval))
     }
 
     /// Stage 4, the scatter at a candidate's fitted point `pc`: run on every scatter seed; where
@@ -426,10 +439,12 @@ impl WallFitter<'_> {
     /// A candidate scored again on its own sd `sd_c` (its realisations' scatter at its fit), the
     /// base model on `sd0` (its z `zb`, fitted and held out): each loss is the Gaussian deviance
     /// relative to the base's sd, Σ z² + Σ ln(sd_c²/sd0²), so a candidate is not rewarded for
-    /// making the rig more chaotic. The interval stays the profile's on the common sd.
+    /// making the rig more chaotic. The interval is the profile's over its evaluated points `pts`
+    /// on `sd_c` (the fitted point stays the one whose scatter `sd_c` is).
     fn rescore(
         &self,
         r: &mut Scored,
+        pts: &[Params],
         sd_c: &[[f64; WALL_NF]],
         sd0: &[[f64; WALL_NF]],
         zb: &[Vec<f64>; 2],
@@ -446,7 +461,7 @@ impl WallFitter<'_> {
         let (md, se) = paired_gain(&zb[1], &zc_ho);
         let nfit = zb[0].iter().filter(|v| v.is_finite()).count();
         let bic = bic(loss(&zb[0]), lfit, self.k_base, nfit);
-        let interval = r.0.interval;
+        let (_, _, interval) = self.profile(r.2, pts, sd_c, nfit)?;
         r.0 = CandidateResult::new(r.2, &r.1, interval, lfit, loss(&zc_ho) + pen_ho, (md - pen_ho, se), bic);
         r.3 = zc_fit.into_iter().chain(zc_ho).collect();
         Ok(())
