@@ -14,9 +14,9 @@
 use crate::candidate::{Candidate, Params};
 use crate::config::DiagnoseConfig;
 use crate::error::DiagnoseError;
-use crate::evaluate::{loss_of, z_vec, Scorer};
+use crate::evaluate::{loss_of, Scorer};
 use crate::features::NF;
-use crate::optimise::{interp, parabola_min, realisation_interval};
+use crate::optimise::{interp, realisation_interval};
 use serde::{Deserialize, Serialize};
 
 fn one() -> f64 {
@@ -307,26 +307,9 @@ pub(crate) fn add_realisation_error(
     }
     mags.sort_by(|a, b| a.total_cmp(b));
     let pts: Vec<Params> = mags.iter().map(|&m| Params { mu: interp(mu_at, m.ln()), ..*p }.with(cand, m)).collect();
-    let mut estimates = Vec::new();
-    for k in 1..=cfg.interval_seeds as u64 {
-        let seed = cfg.seed + 1000 * k;
-        let jobs: Vec<(usize, Params, u64)> =
-            pts.iter().flat_map(|&q| fit_idx.iter().map(move |&c| (c, q, seed))).collect();
-        let out = sc.eng.batch(&jobs)?;
-        let nf = fit_idx.len();
-        let prof: Vec<(f64, f64)> = (0..pts.len())
-            .map(|i| {
-                let l: f64 = (0..nf)
-                    .map(|j| {
-                        let f = sc.eng.feat(fit_idx[j], &out[i * nf + j]);
-                        loss_of(&z_vec(&f, &sc.rec[fit_idx[j]], &sc.sd[fit_idx[j]]))
-                    })
-                    .sum();
-                (mags[i].ln(), l)
-            })
-            .collect();
-        estimates.push(parabola_min(&prof).0.exp());
-    }
+    let xs: Vec<f64> = mags.iter().map(|m| m.ln()).collect();
+    let estimates: Vec<f64> =
+        sc.refit_on_seeds(cfg.interval_seeds, fit_idx, &pts, &xs)?.into_iter().map(f64::exp).collect();
     r.interval = realisation_interval(mb, r.interval_profile, &estimates);
     r.interval_seed_estimates = estimates;
     Ok(())

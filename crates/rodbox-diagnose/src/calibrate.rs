@@ -9,9 +9,9 @@
 
 use crate::candidate::Params;
 use crate::error::DiagnoseError;
-use crate::evaluate::{loss_of, z_vec, Engine, Scorer, SimCurve};
+use crate::evaluate::{Engine, Scorer, SimCurve};
 use crate::features::{mean_var, Features, FEATURE_NAMES, FEATURE_UNITS, NF};
-use crate::optimise::{best_and_interval, golden, nelder_mead, parabola_min, realisation_interval};
+use crate::optimise::{best_and_interval, golden, nelder_mead, realisation_interval};
 use rayon::prelude::*;
 
 /// The stiffness scale of the base calibration stays within exp(±this) (a factor 3 either way).
@@ -122,27 +122,8 @@ fn mu_realisation_error(sc: &Scorer, fit_idx: &[usize], b: &Base) -> Result<Vec<
     let mu = b.params.mu;
     let h = (b.mu_interval[1].ln() - b.mu_interval[0].ln()).max(0.02);
     let pts: Vec<Params> = [-h, 0.0, h].iter().map(|d| Params { mu: mu * d.exp(), ..b.params }).collect();
-    let mut estimates = Vec::new();
-    for k in 1..=cfg.interval_seeds as u64 {
-        let seed = cfg.seed + 1000 * k;
-        let jobs: Vec<(usize, Params, u64)> =
-            pts.iter().flat_map(|&q| fit_idx.iter().map(move |&c| (c, q, seed))).collect();
-        let out = sc.eng.batch(&jobs)?;
-        let nf = fit_idx.len();
-        let prof: Vec<(f64, f64)> = (0..pts.len())
-            .map(|i| {
-                let l = (0..nf)
-                    .map(|j| {
-                        let c = fit_idx[j];
-                        loss_of(&z_vec(&sc.eng.feat(c, &out[i * nf + j]), &sc.rec[c], &sc.sd[c]))
-                    })
-                    .sum::<f64>();
-                (pts[i].mu.ln(), l)
-            })
-            .collect();
-        estimates.push(parabola_min(&prof).0.exp());
-    }
-    Ok(estimates)
+    let xs: Vec<f64> = pts.iter().map(|q| q.mu.ln()).collect();
+    Ok(sc.refit_on_seeds(cfg.interval_seeds, fit_idx, &pts, &xs)?.into_iter().map(f64::exp).collect())
 }
 
 /// [`base`] without the realisation error: μ's profile interval only.

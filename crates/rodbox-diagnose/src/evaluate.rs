@@ -311,6 +311,40 @@ pub(crate) struct Scorer<'a> {
 }
 
 impl Scorer<'_> {
+    /// One parameter refitted on `seeds` other packing seeds (`cfg.seed + 1000·k`, k = 1..): the
+    /// loss over the fitted cases `fit_idx` at each of `pts` (at abscissae `xs`, e.g. ln of the
+    /// magnitude) on that seed, and the vertex of the parabola through them
+    /// ([`crate::optimise::parabola_min`], within the points): one estimate of x per seed.
+    pub(crate) fn refit_on_seeds(
+        &self,
+        seeds: usize,
+        fit_idx: &[usize],
+        pts: &[Params],
+        xs: &[f64],
+    ) -> Result<Vec<f64>, DiagnoseError> {
+        let mut estimates = Vec::new();
+        for k in 1..=seeds as u64 {
+            let seed = self.eng.cfg.seed + 1000 * k;
+            let jobs: Vec<(usize, Params, u64)> =
+                pts.iter().flat_map(|&q| fit_idx.iter().map(move |&c| (c, q, seed))).collect();
+            let out = self.eng.batch(&jobs)?;
+            let nf = fit_idx.len();
+            let prof: Vec<(f64, f64)> = (0..pts.len())
+                .map(|i| {
+                    let l = (0..nf)
+                        .map(|j| {
+                            let c = fit_idx[j];
+                            loss_of(&z_vec(&self.eng.feat(c, &out[i * nf + j]), &self.rec[c], &self.sd[c]))
+                        })
+                        .sum::<f64>();
+                    (xs[i], l)
+                })
+                .collect();
+            estimates.push(crate::optimise::parabola_min(&prof).0);
+        }
+        Ok(estimates)
+    }
+
     /// Loss, z per case and curves of the cases `idx` at `p`.
     pub(crate) fn loss_cases(&self, idx: &[usize], p: Params) -> Result<LossOut, DiagnoseError> {
         let pts: Vec<(usize, Params)> = idx.iter().map(|&c| (c, p)).collect();
