@@ -69,6 +69,10 @@ use std::time::Instant;
 
 /// |z| beyond which a region is a mismatch.
 pub const MISMATCH_Z: f64 = 2.0;
+/// The finest wall friction ratio compared (its quantum's floor): below a tan δ of 1e-3 a ratio
+/// is rounding (a frictionless wall's F_v/F_h is ~1e-16 in rodbox, 0 in LAMMPS) or the rig's
+/// geometry, not friction. Without it a null's ratio of 5e-16 against 0 read z +7.9.
+pub const RATIO_RESOLUTION: f64 = 1e-3;
 /// |z| of the mobilisation displacement beyond which, with K0 matched, the rig is suspected.
 pub const RIG_Z: f64 = 3.0;
 
@@ -502,7 +506,7 @@ impl Located {
             let (m, var) = mean_var(&vals);
             let q2 = match j {
                 _ if WALL_FEATURE_UNITS[j] == "mm" => qu2,
-                FRICTION_RATIO => (qv / mean_moving_k(&r.u_mm, &r.k)).powi(2),
+                FRICTION_RATIO => (qv / mean_moving_k(&r.u_mm, &r.k)).max(RATIO_RESOLUTION).powi(2),
                 _ => qk * qk,
             };
             let tol = cfg.model_tolerance * fr[j].abs();
