@@ -185,22 +185,22 @@ pub(crate) fn fit_wall(
     let evaluated = f.candidates(&sd0, &mut notes)?;
     let (mut results, zb) = f.score(&evaluated, &sd0)?;
     ctl.report(0.9, "wall fit: scatter at each fit");
-    let mut own_sd = Vec::with_capacity(results.len());
-    for r in results.iter_mut() {
+    let mut with_sd = Vec::with_capacity(results.len());
+    for mut r in results.drain(..) {
         let (sd_c, note) = f.scatter_at_fit(&r.0, &r.1, &sd0)?;
         notes.extend(note);
         let pts = evaluated.iter().find(|e| e.0 == r.2).map_or(&[][..], |e| &e.1[..]);
-        f.rescore(r, pts, &sd_c, &sd0, &zb)?;
-        own_sd.push(sd_c);
+        f.rescore(&mut r, pts, &sd_c, &sd0, &zb)?;
+        with_sd.push((r, sd_c));
     }
-    let mut order: Vec<usize> = (0..results.len()).collect();
-    order.sort_by(|&a, &b| results[a].0.fitted_loss.total_cmp(&results[b].0.fitted_loss));
-    let mut results: Vec<Scored> = order.iter().map(|&i| results[i].clone()).collect();
-    let own_sd: Vec<Vec<[f64; WALL_NF]>> = order.iter().map(|&i| own_sd[i].clone()).collect();
+    with_sd.sort_by(|a, b| a.0 .0.fitted_loss.total_cmp(&b.0 .0.fitted_loss));
+    let (mut results, own_sd): (Vec<Scored>, Vec<_>) = with_sd.into_iter().unzip();
     let [zb_fit, zb_ho] = zb;
     mark_indistinguishable(&mut results);
     let (missing, pfinal, fitted_params) = f.verdict(&mut results, &base_mu);
-    let sd = if missing == "none" { sd0.clone() } else { own_sd[0].clone() };
+    // the verdict's sd: the accepted candidate's own, else the base model's
+    let accepted = results.first().is_some_and(|r| r.0.accepted);
+    let sd = if accepted { own_sd[0].clone() } else { sd0.clone() };
     let candidates: Vec<CandidateResult> = results.iter().map(|r| r.0.clone()).collect();
     let also = also_consistent(&candidates);
     let zf_fit = f.ev.z(&f.fitted, &[pfinal], &sd)?.remove(0);
