@@ -283,6 +283,23 @@ pub(crate) fn mark_indistinguishable<T: Judged>(ranked: &mut [T]) {
     }
 }
 
+/// The magnitudes a realisation refit of candidate `cand` evaluates around its best magnitude
+/// `mb`: `mb`, its grid neighbours and the log-midpoints between them, ascending.
+pub(crate) fn refit_magnitudes(cand: Candidate, mb: f64) -> Vec<f64> {
+    let grid = cand.default_grid();
+    let below = grid.iter().cloned().filter(|&g| g < mb * (1.0 - 1e-9)).fold(f64::NAN, f64::max);
+    let above = grid.iter().cloned().filter(|&g| g > mb * (1.0 + 1e-9)).fold(f64::NAN, f64::min);
+    let mut mags = vec![mb];
+    for g in [below, above] {
+        if g.is_finite() {
+            mags.push(g);
+            mags.push((g * mb).sqrt());
+        }
+    }
+    mags.sort_by(|a, b| a.total_cmp(b));
+    mags
+}
+
 /// Realisation error of an accepted fit: the magnitude refitted on `interval_seeds` other packing
 /// seeds (μ from the fit's profile `mu_at` (ln magnitude, μ) at each magnitude) over the best
 /// magnitude, its grid neighbours and the log-midpoints between them; the spread of those fits
@@ -294,18 +311,8 @@ pub(crate) fn add_realisation_error(
     fit_idx: &[usize],
     (r, p, cand, mu_at): (&mut CandidateResult, &Params, Candidate, &[(f64, f64)]),
 ) -> Result<(), DiagnoseError> {
-    let grid = cand.default_grid();
     let mb = r.value;
-    let below = grid.iter().cloned().filter(|&g| g < mb * (1.0 - 1e-9)).fold(f64::NAN, f64::max);
-    let above = grid.iter().cloned().filter(|&g| g > mb * (1.0 + 1e-9)).fold(f64::NAN, f64::min);
-    let mut mags = vec![mb];
-    for g in [below, above] {
-        if g.is_finite() {
-            mags.push(g);
-            mags.push((g * mb).sqrt());
-        }
-    }
-    mags.sort_by(|a, b| a.total_cmp(b));
+    let mags = refit_magnitudes(cand, mb);
     let pts: Vec<Params> = mags.iter().map(|&m| Params { mu: interp(mu_at, m.ln()), ..*p }.with(cand, m)).collect();
     let xs: Vec<f64> = mags.iter().map(|m| m.ln()).collect();
     let estimates: Vec<f64> =

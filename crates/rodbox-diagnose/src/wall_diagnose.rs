@@ -167,11 +167,12 @@ pub struct WallDiagnosis {
     /// Parameters of the final model with intervals.
     #[serde(default)]
     pub fitted: Vec<FittedParameter>,
-    /// Losses (Σ z², one realisation per recording) of the base and final models on the fitted
+    /// Losses (Σ z², the mean of `fit_realisations` realisations per recording) of the base and final models on the fitted
     /// and held-out recordings.
     #[serde(default)]
     pub errors: Option<Errors>,
-    /// Per-region residuals of the final model (one realisation, its evaluation sd).
+    /// Per-region residuals of the final model (the mean of `fit_realisations` realisations, its
+    /// evaluation sd).
     #[serde(default)]
     pub residuals_after: Vec<WallRegionRow>,
     /// What this diagnosis does not do.
@@ -180,6 +181,9 @@ pub struct WallDiagnosis {
     pub notes: Vec<String>,
     /// Realisations per recording.
     pub scatter_seeds: usize,
+    /// Realisations whose mean the fit compared at each parameter point.
+    #[serde(default)]
+    pub fit_realisations: usize,
     /// Model-form tolerance used (fraction).
     pub model_tolerance: f64,
     /// Simulations run (recordings with the same branch and travel share theirs).
@@ -327,7 +331,8 @@ pub fn diagnose_wall(
         loc.add(cfg, r, key, keys[key].0, &real, &seeds, &mut notes);
     }
     let mut not_modelled = Vec::new();
-    let fit = fit_if_validatable(cfg, &keys, &loc.targets, ctl, &mut not_modelled)?;
+    let base = crate::wall_fit::BaseRuns { seeds: &seeds, curves: &sims };
+    let fit = fit_if_validatable(cfg, &keys, &loc.targets, base, ctl, &mut not_modelled)?;
     not_modelled.push(
         "not tested on the wall: end friction (the wall rig has no side-plate model) and the loading rate (no slower \
          rerun yet)"
@@ -362,6 +367,7 @@ pub fn diagnose_wall(
         not_modelled,
         notes,
         scatter_seeds: ns,
+        fit_realisations: cfg.fit_realisations.clamp(1, ns),
         model_tolerance: cfg.model_tolerance,
         simulations: keys.len() * ns + fit.as_ref().map_or(0, |f| f.simulations),
         wall_s: t0.elapsed().as_secs_f64(),
@@ -493,6 +499,7 @@ impl Located {
         let ua: Vec<f64> = r.u_mm.iter().map(|x| x.abs()).collect();
         let inst = Instrument::of(&ua, cfg.window_mm);
         let fs: Vec<[f64; WALL_NF]> = real.iter().map(|c| recorded_features(c, &inst, [qk, qv], active)).collect();
+        let n_fit = cfg.fit_realisations.clamp(1, fs.len().max(1)) as f64;
         // both sides are sampled at the recording's abscissae: its spacing on each
         let qu2 = 2.0 * spacing(&r.u_mm).powi(2);
         let mut zs = [f64::NAN; WALL_NF];
@@ -512,8 +519,8 @@ impl Located {
             let tol = cfg.model_tolerance * fr[j].abs();
             let nv = vals.len().max(1) as f64;
             let sd = (var * (1.0 + 1.0 / nv) + sdr[j].powi(2) + tol * tol + q2 / 12.0).sqrt();
-            // one realisation against the recording (another realisation): 2·var
-            sd_eval[j] = (2.0 * var + sdr[j].powi(2) + tol * tol + q2 / 12.0).sqrt();
+            // the fit's mean of n realisations against the recording (another realisation)
+            sd_eval[j] = (var * (1.0 + 1.0 / n_fit) + sdr[j].powi(2) + tol * tol + q2 / 12.0).sqrt();
             var_sim[j] = var;
             let diff = m - fr[j];
             let z = diff / sd;
@@ -618,6 +625,7 @@ fn fit_if_validatable(
     cfg: &WallDiagnoseConfig,
     keys: &[(bool, f64)],
     targets: &[Target],
+    base: crate::wall_fit::BaseRuns,
     ctl: &Control,
     not_modelled: &mut Vec<String>,
 ) -> Result<Option<crate::wall_fit::WallFit>, DiagnoseError> {
@@ -640,16 +648,15 @@ fn fit_if_validatable(
         ));
         Ok(None)
     } else {
-        Ok(Some(crate::wall_fit::fit_wall(cfg, keys, targets, ctl)?))
+        Ok(Some(crate::wall_fit::fit_wall(cfg, keys, targets, base, ctl)?))
     }
 }
 
-/// The final model's residual rows (one realisation, the verdict's sd) beside the base model's.
+/// The final model's residual rows (the fit's evaluation, the verdict's sd) beside the base model's.
 fn final_residuals(recordings: &[WallRecording], loc: &Located, f: &crate::wall_fit::WallFit) -> Vec<WallRegionRow> {
     let mut out = Vec::new();
     for (ti, ((r, t), cs)) in recordings.iter().zip(&loc.targets).zip(&loc.curves).enumerate() {
-        let c = &f.final_curves[t.key];
-        let ff = if c.u_mm.is_empty() { [f64::NAN; WALL_NF] } else { recorded_features(c, &t.inst, t.q, t.active) };
+        let ff = f.final_features[ti];
         let sd = f.sd[ti];
         for j in (0..WALL_NF).filter(|&j| sd[j].is_finite()) {
             let base = loc.residuals.iter().find(|w| w.curve == r.name && w.region == WALL_FEATURE_NAMES[j]);
@@ -766,10 +773,12 @@ impl WallDiagnosis {
         let mut s = String::from("\n## Candidate physics\n\n");
         let _ = writeln!(
             s,
-            "Fitted on the recordings not held out; held out for validation: {}. One packing realisation per \
-             recording and parameter point; z against the evaluation sd (2·sd_sim² + noise + tolerance + \
-             quantisation).\n",
-            self.heldout.join(", ")
+            "Fitted on the recordings not held out; held out for validation: {}. The mean of {} packing \
+             realisation(s) per recording and parameter point; z against the evaluation sd ((1 + 1/{})·sd_sim² + \
+             noise + tolerance + quantisation).\n",
+            self.heldout.join(", "),
+            self.fit_realisations,
+            self.fit_realisations,
         );
         if let Some(m) = &self.base_mu {
             let iv = if m.interval[0].is_finite() {

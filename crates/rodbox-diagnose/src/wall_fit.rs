@@ -15,37 +15,45 @@
 //!   so a μ fitted to that branch absorbs a missing wall friction. `calibrate_mu` fits μ by golden
 //!   section on the fitted branch instead, and the candidates are then fitted at μ factors around
 //!   it.
-//! * **Evaluation**: one packing realisation per recording (the first scatter seed, the same for
-//!   every parameter point: common random numbers). `z = (sim − rec)/sd` per region, with
-//!   `sd² = 2·sd_sim² + sd_rec² + (tol·|rec|)² + q²/12` (sd_sim the base realisations' scatter; 2
-//!   because the evaluated realisation and the recording are one realisation each). Loss Σ z².
+//! * **Evaluation**: the mean of `fit_realisations` packing realisations per recording (the first
+//!   scatter seeds, the same for every parameter point: common random numbers). `z = (sim −
+//!   rec)/sd` per region, with `sd² = (1 + 1/n)·sd_sim² + sd_rec² + (tol·|rec|)² + q²/12` (the
+//!   mean of n realisations against the recording, itself one realisation).
+//! * **Each point's own scatter**: `sd_sim` is the base model's realisation scatter where the
+//!   point's own n realisations scatter less, and theirs where they scatter more. The loss is the
+//!   Gaussian deviance relative to the base's sd, `Σ z² + Σ ln(sd²/sd0²)`: a point that makes the
+//!   rig more chaotic pays for its wider sd instead of being rewarded by it. The base model keeps
+//!   its own sd. The fit, the refinement, the profile interval, the held-out loss and the BIC all
+//!   use that deviance. Why: a lattice backfill's wall friction ratio is chaotic in μ_w. On
+//!   LAMMPS's case 2 (μ_w 0.140, active ratio 0.112), the mean of 3 rodbox realisations gives
+//!   0.109 ± 0.003 at 0.14 but 0.138 ± 0.020, 0.077 ± 0.035 and 0.109 ± 0.018 at 0.19, 0.24 and
+//!   0.30. A fit on one realisation found 0.238; a fit on the mean of 3 against the base's sd
+//!   found 0.30, where the ratio matched by chance. (A concealed cohesion makes adhesive rods pull
+//!   the wall, a regime that scatters far more than the base model: with the base's sd its fit had
+//!   a loss of 999 on 4 regions. Scoring every candidate with the best one's sd instead hid a
+//!   wall friction: a jamming passive crystal at μ_w 0.36 scatters its wall friction ratio ×46,
+//!   and that sd made the base model's z of −36 on that region −0.8.)
 //! * **Candidates** ([`Candidate`]): each on its plausible grid, then golden section in ln
 //!   magnitude between the best grid point's neighbours; interval from [`profile_interval`]
 //!   (Δχ² scaled by the reduced chi-square, at least the grid's resolution). End friction is not in
 //!   the wall rig's model; size dispersion only where the backfill has a dispersion parameter
 //!   (random or deposited packings).
-//! * **Scatter at each fit**: every candidate's fitted point is run on every scatter seed, and
-//!   where its realisations scatter more than the base model's, that variance replaces the base's
-//!   in *its own* sd; it is then scored again on that sd, with the Gaussian deviance relative to
-//!   the base's, `Σ z² + Σ ln(sd_c²/sd0²)`, so that a candidate which makes the rig more chaotic
-//!   pays for the wider sd instead of being rewarded by it. The base model keeps its own sd. (A
-//!   concealed cohesion made adhesive rods pull the wall, a regime that scatters far more than the
-//!   base model: with the base's sd its fit had a loss of 999 on 4 regions and an interval over the
-//!   whole grid. Scoring every candidate with the best one's sd instead hid a wall friction: a
-//!   jamming passive crystal at μ_w 0.36 scatters its wall friction ratio ×46, and that sd made
-//!   the base model's z of −36 on that region −0.8.)
+//! * **Realisation error**: an accepted magnitude is refitted on `interval_seeds` other sets of
+//!   realisations, and their spread widens its profile interval, as in the direct shear
+//!   diagnosis ([`realisation_interval`]).
 //! * **Acceptance**: [`CandidateResult::passes_acceptance`], the direct shear rule: the held-out
 //!   loss improves by more than 2 SE and the BIC agrees; otherwise `none`.
 
 pub use crate::wall_model::{wall_spec_with, wall_supports};
 
 use crate::accept::{
-    also_consistent, bic, paired_gain, AlsoConsistent, CandidateResult, Errors, FittedParameter, Indistinguishable,
+    also_consistent, bic, paired_gain, refit_magnitudes, AlsoConsistent, CandidateResult, Errors, FittedParameter,
+    Indistinguishable,
 };
 use crate::candidate::{Candidate, Params};
 use crate::error::DiagnoseError;
 use crate::features::mean_var;
-use crate::optimise::{golden, profile_interval};
+use crate::optimise::{golden, parabola_min, profile_interval, realisation_interval};
 use crate::wall_model::{
     realisation_spec, recorded_features, simulate, Target, WallCurve, WallDiagnoseConfig, WallHoldout,
 };
@@ -66,8 +74,10 @@ pub(crate) struct WallFit {
     pub missing_physics: String,
     pub fitted: Vec<FittedParameter>,
     pub errors: Errors,
-    /// The final model's curve per key (one realisation).
+    /// The final model's curve per key (the first realisation).
     pub final_curves: Vec<WallCurve>,
+    /// The final model's region values per recording (the evaluation's mean, see [`fit_wall`]).
+    pub final_features: Vec<[f64; WALL_NF]>,
     /// The sd of each recording's regions the verdict used (see [`fit_wall`]).
     pub sd: Vec<[f64; WALL_NF]>,
     pub simulations: usize,
@@ -76,6 +86,13 @@ pub(crate) struct WallFit {
 
 /// (key, packing seed, [`Params::bits`]).
 type Key = (usize, u64, Vec<u64>);
+
+/// The base model's realisations the locating step ran: `curves` key-major, one per seed of
+/// `seeds`. The fit reuses them instead of running them again.
+pub(crate) struct BaseRuns<'a> {
+    pub seeds: &'a [u64],
+    pub curves: &'a [WallCurve],
+}
 
 struct Evaluator<'a> {
     cfg: &'a WallDiagnoseConfig,
@@ -108,6 +125,21 @@ impl Evaluator<'_> {
         Ok(c)
     }
 
+    /// Puts the base model's realisations `base` in the memo, where the scenario is the base
+    /// model's spec as the fit builds it (the scenario's μ and wall friction).
+    fn remember(&self, base: &BaseRuns) -> Result<(), DiagnoseError> {
+        let sc = &self.cfg.scenario;
+        let p0 = Params::base(sc.model.material.contact.mu(), sc.wall_friction);
+        if wall_spec_with(sc, &p0)? != *sc || base.curves.len() != self.keys.len() * base.seeds.len() {
+            return Ok(());
+        }
+        let mut memo = self.memo.lock().expect("memo");
+        for (j, c) in base.curves.iter().enumerate() {
+            memo.insert((j / base.seeds.len(), base.seeds[j % base.seeds.len()], p0.bits()), c.clone());
+        }
+        Ok(())
+    }
+
     /// Region values of recording `i` at `p` on packing seed `seed`: its key's curve as its
     /// instrument would have recorded it (+∞ where the run failed).
     fn features(&self, i: usize, p: &Params, seed: u64) -> Result<[f64; WALL_NF], DiagnoseError> {
@@ -116,33 +148,99 @@ impl Evaluator<'_> {
         Ok(recorded_features(&c, &t.inst, t.q, t.active))
     }
 
-    /// z of every region of the recordings `set` at each of `points` against the sd `sd` (one
-    /// per target), on the first scatter seed (parallel over points and keys, collected in order).
-    fn z(&self, set: &[usize], points: &[Params], sd: &[[f64; WALL_NF]]) -> Result<Vec<Vec<f64>>, DiagnoseError> {
+    /// The packing seeds of one evaluation: the first [`WallDiagnoseConfig::fit_realisations`]
+    /// scatter seeds for replica 0; for replica k > 0 (a realisation refit), as many from
+    /// `seed + 1000·k`.
+    fn eval_seeds(&self, rep: u64) -> std::ops::Range<u64> {
+        let n = self.cfg.fit_realisations.clamp(1, self.cfg.scatter_seeds.max(2)) as u64;
+        let first = self.cfg.seed + 1000 * rep;
+        first..first + n
+    }
+
+    /// Recording `i` at `p` over the evaluation's realisations ([`Self::eval_seeds`]): the mean
+    /// of each region's values defined there (NaN where none is; +∞ where a run failed), and the
+    /// region's own sd, the base's `sd0` widened where these realisations scatter more than the
+    /// base model's: `sd² = sd0² + (1 + 1/n)·(var − var_base)` (NaN where the region is not
+    /// compared; `sd0` with one realisation).
+    fn at(&self, i: usize, p: &Params, rep: u64) -> Result<([f64; WALL_NF], [f64; WALL_NF]), DiagnoseError> {
+        let t = &self.targets[i];
+        let fs: Vec<[f64; WALL_NF]> = self.eval_seeds(rep).map(|s| self.features(i, p, s)).collect::<Result<_, _>>()?;
+        let n = fs.len() as f64;
+        let mut mean = [f64::NAN; WALL_NF];
+        let mut sd = t.sd;
+        for j in 0..WALL_NF {
+            let v: Vec<f64> = fs.iter().map(|f| f[j]).filter(|x| !x.is_nan()).collect();
+            if !v.is_empty() {
+                mean[j] = v.iter().sum::<f64>() / v.len() as f64;
+            }
+            let finite: Vec<f64> = v.into_iter().filter(|x| x.is_finite()).collect();
+            let (_, var) = mean_var(&finite);
+            let vb = if t.var_sim[j].is_finite() { t.var_sim[j] } else { 0.0 };
+            if sd[j].is_finite() && var > vb {
+                sd[j] = (sd[j].powi(2) + (1.0 + 1.0 / n) * (var - vb)).sqrt();
+            }
+        }
+        Ok((mean, sd))
+    }
+
+    /// Runs (in parallel, memoised) every curve the recordings `set` need at `points` in replica
+    /// `rep`: one per key, point and realisation (recordings of one key share it).
+    fn run(&self, set: &[usize], points: &[Params], rep: u64) -> Result<(), DiagnoseError> {
         let mut ks: Vec<usize> = set.iter().map(|&i| self.targets[i].key).collect();
         ks.sort_unstable();
         ks.dedup();
-        // the curves in parallel (one per key and point; recordings of one key share it), then
-        // each recording's features on its own instrument from the memo
-        let jobs: Vec<(usize, Params)> = points.iter().flat_map(|p| ks.iter().map(move |&k| (k, *p))).collect();
-        jobs.par_iter().map(|(k, p)| self.curve(*k, p, self.cfg.seed).map(|_| ())).collect::<Result<(), _>>()?;
-        let feats: Vec<Vec<[f64; WALL_NF]>> = points
+        let jobs: Vec<(usize, Params, u64)> = points
             .iter()
-            .map(|p| set.iter().map(|&i| self.features(i, p, self.cfg.seed)).collect::<Result<_, _>>())
-            .collect::<Result<_, _>>()?;
-        Ok((0..points.len())
-            .map(|pi| {
-                set.iter()
-                    .enumerate()
-                    .flat_map(|(si, &i)| {
-                        let t = &self.targets[i];
-                        let f = feats[pi][si];
-                        let s = sd[i];
-                        (0..WALL_NF).filter(move |&j| s[j].is_finite()).map(move |j| (f[j] - t.features[j]) / s[j])
-                    })
-                    .collect()
+            .flat_map(|p| ks.iter().flat_map(move |&k| self.eval_seeds(rep).map(move |s| (k, *p, s))))
+            .collect();
+        jobs.par_iter().map(|(k, p, s)| self.curve(*k, p, *s).map(|_| ())).collect()
+    }
+
+    /// Each of `points` on the recordings `set`: the z of every compared region (on the mean of
+    /// the evaluation's realisations) and the deviance term Σ ln(sd²/sd0²), on each point's own sd
+    /// ([`Self::at`]) with `own`, else on the base's `sd0` (term 0).
+    fn dev(&self, set: &[usize], points: &[Params], own: bool) -> Result<Vec<Dev>, DiagnoseError> {
+        self.dev_on(set, points, own, 0)
+    }
+
+    /// [`Self::dev`] on replica `rep`'s realisations ([`Self::eval_seeds`]).
+    fn dev_on(&self, set: &[usize], points: &[Params], own: bool, rep: u64) -> Result<Vec<Dev>, DiagnoseError> {
+        self.run(set, points, rep)?;
+        points
+            .iter()
+            .map(|p| {
+                let (mut z, mut pen) = (Vec::new(), 0.0);
+                for &i in set {
+                    let (t, (f, sd_p)) = (&self.targets[i], self.at(i, p, rep)?);
+                    for j in (0..WALL_NF).filter(|&j| t.sd[j].is_finite()) {
+                        let s = if own { sd_p[j] } else { t.sd[j] };
+                        z.push((f[j] - t.features[j]) / s);
+                        pen += (s / t.sd[j]).powi(2).ln();
+                    }
+                }
+                Ok(Dev { z, pen })
             })
-            .collect())
+            .collect()
+    }
+
+    /// The own sd of every recording at `p` ([`Self::at`]).
+    fn own_sd(&self, p: &Params) -> Result<Vec<[f64; WALL_NF]>, DiagnoseError> {
+        self.run(&(0..self.targets.len()).collect::<Vec<_>>(), &[*p], 0)?;
+        (0..self.targets.len()).map(|i| self.at(i, p, 0).map(|a| a.1)).collect()
+    }
+}
+
+/// One point on a set of recordings: z per compared region and the deviance term
+/// Σ ln(sd²/sd0²) of its sd against the base's.
+struct Dev {
+    z: Vec<f64>,
+    pen: f64,
+}
+
+impl Dev {
+    /// The Gaussian deviance relative to the base's sd: Σ z² + Σ ln(sd²/sd0²).
+    fn loss(&self) -> f64 {
+        loss(&self.z) + self.pen
     }
 }
 
@@ -153,6 +251,9 @@ fn loss(z: &[f64]) -> f64 {
 
 /// One candidate's fit.
 type Scored = (CandidateResult, Params, Candidate, Vec<f64>);
+
+/// Every candidate's fit beside its own sd, and the base model's z (fitted, held out).
+type ScoredAll = (Vec<(Scored, Vec<[f64; WALL_NF]>)>, [Vec<f64>; 2]);
 
 /// The fit's shared state: the evaluator, the fitted and held-out recordings, the base model.
 struct WallFitter<'a> {
@@ -171,41 +272,36 @@ pub(crate) fn fit_wall(
     cfg: &WallDiagnoseConfig,
     keys: &[(bool, f64)],
     targets: &[Target],
+    base: BaseRuns,
     ctl: &Control,
 ) -> Result<WallFit, DiagnoseError> {
     let held_active = cfg.holdout == WallHoldout::Active;
     let heldout: Vec<usize> = (0..targets.len()).filter(|&i| targets[i].active == held_active).collect();
     let fitted: Vec<usize> = (0..targets.len()).filter(|&i| targets[i].active != held_active).collect();
     let ev = Evaluator { cfg, keys, targets, ctl, memo: Mutex::new(HashMap::new()), count: AtomicUsize::new(0) };
+    ev.remember(&base)?;
     let sd0: Vec<[f64; WALL_NF]> = targets.iter().map(|t| t.sd).collect();
     let mut notes: Vec<String> = Vec::new();
     ctl.report(0.3, "wall fit: base model");
     let mut f = WallFitter { cfg, ev, fitted, heldout, pb: Params::base(0.0, 0.0), k_base: 0.0 };
-    let base_mu = f.base_model(&sd0, &mut notes)?;
-    let evaluated = f.candidates(&sd0, &mut notes)?;
-    let (mut results, zb) = f.score(&evaluated, &sd0)?;
-    ctl.report(0.9, "wall fit: scatter at each fit");
-    let mut with_sd = Vec::with_capacity(results.len());
-    for mut r in results.drain(..) {
-        let (sd_c, note) = f.scatter_at_fit(&r.0, &r.1, &sd0)?;
-        notes.extend(note);
-        let pts = evaluated.iter().find(|e| e.0 == r.2).map_or(&[][..], |e| &e.1[..]);
-        f.rescore(&mut r, pts, &sd_c, &sd0, &zb)?;
-        with_sd.push((r, sd_c));
-    }
-    with_sd.sort_by(|a, b| a.0 .0.fitted_loss.total_cmp(&b.0 .0.fitted_loss));
-    let (mut results, own_sd): (Vec<Scored>, Vec<_>) = with_sd.into_iter().unzip();
+    let base_mu = f.base_model(&mut notes)?;
+    let evaluated = f.candidates(&mut notes)?;
+    ctl.report(0.85, "wall fit: scoring");
+    let (scored, zb) = f.score(&evaluated, &sd0, &mut notes)?;
+    let (mut results, own_sd): (Vec<Scored>, Vec<_>) = scored.into_iter().unzip();
     let [zb_fit, zb_ho] = zb;
     mark_indistinguishable(&mut results);
-    let (missing, pfinal, fitted_params) = f.verdict(&mut results, &base_mu);
+    let (missing, pfinal, fitted_params) = f.verdict(&mut results, &base_mu)?;
     // the verdict's sd: the accepted candidate's own, else the base model's
     let accepted = results.first().is_some_and(|r| r.0.accepted);
     let sd = if accepted { own_sd[0].clone() } else { sd0.clone() };
     let candidates: Vec<CandidateResult> = results.iter().map(|r| r.0.clone()).collect();
     let also = also_consistent(&candidates);
-    let zf_fit = f.ev.z(&f.fitted, &[pfinal], &sd)?.remove(0);
-    let zf_ho = f.ev.z(&f.heldout, &[pfinal], &sd)?.remove(0);
+    let zf_fit = f.ev.dev(&f.fitted, &[pfinal], accepted)?.remove(0).z;
+    let zf_ho = f.ev.dev(&f.heldout, &[pfinal], accepted)?.remove(0).z;
     let final_curves = (0..keys.len()).map(|k| f.ev.curve(k, &pfinal, cfg.seed)).collect::<Result<Vec<_>, _>>()?;
+    let final_features =
+        (0..targets.len()).map(|i| f.ev.at(i, &pfinal, 0).map(|a| a.0)).collect::<Result<Vec<_>, _>>()?;
     ctl.report(0.95, "wall fit: done");
     Ok(WallFit {
         heldout: f.heldout,
@@ -223,6 +319,7 @@ pub(crate) fn fit_wall(
             n_heldout: zb_ho.iter().filter(|v| v.is_finite()).count(),
         },
         final_curves,
+        final_features,
         sd,
         simulations: f.ev.count.load(Ordering::Relaxed),
         notes,
@@ -246,27 +343,54 @@ fn mark_indistinguishable(results: &mut [Scored]) {
     }
 }
 
+/// Where candidate `r`'s own sd `sd_c` at its fit exceeds the base's `sd0`: a note naming the
+/// regions whose sd rose by more than half (None where it did not change).
+fn scatter_note(
+    r: &CandidateResult,
+    targets: &[Target],
+    sd_c: &[[f64; WALL_NF]],
+    sd0: &[[f64; WALL_NF]],
+) -> Option<String> {
+    let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+    if sd_c.iter().flatten().zip(sd0.iter().flatten()).all(|(&a, &b)| same(a, b)) {
+        return None;
+    }
+    let mut raised = Vec::new();
+    for (i, t) in targets.iter().enumerate() {
+        for j in (0..WALL_NF).filter(|&j| sd_c[i][j] > 1.5 * sd0[i][j]) {
+            raised.push(format!(
+                "{} {} ×{:.1}",
+                if t.active { "active" } else { "passive" },
+                crate::wall_recording::WALL_FEATURE_NAMES[j],
+                sd_c[i][j] / sd0[i][j]
+            ));
+        }
+    }
+    Some(format!(
+        "{} {:.4} scatters more between packing realisations than the base model; it is scored with its own variance \
+         where larger, and pays ln(sd²/sd_base²) per region for it{}",
+        r.name,
+        r.value,
+        if raised.is_empty() { String::new() } else { format!(" (sd raised: {})", raised.join(", ")) }
+    ))
+}
+
 impl WallFitter<'_> {
-    /// Loss of the fitted recordings at `p` against the sd `sd`.
-    fn fitted_loss(&self, p: Params, sd: &[[f64; WALL_NF]]) -> Result<f64, DiagnoseError> {
-        Ok(loss(&self.ev.z(&self.fitted, &[p], sd)?[0]))
+    /// Deviance of the fitted recordings at `p` on its own sd ([`Evaluator::dev`]).
+    fn fitted_loss(&self, p: Params) -> Result<f64, DiagnoseError> {
+        Ok(self.ev.dev(&self.fitted, &[p], true)?[0].loss())
     }
 
     /// Stage 1, the base model: the scenario's μ, or μ by golden section on the fitted branch
     /// with `calibrate_mu`. Sets `pb` and `k_base`; returns μ as a fitted parameter.
-    fn base_model(
-        &mut self,
-        sd0: &[[f64; WALL_NF]],
-        notes: &mut Vec<String>,
-    ) -> Result<FittedParameter, DiagnoseError> {
+    fn base_model(&mut self, notes: &mut Vec<String>) -> Result<FittedParameter, DiagnoseError> {
         let cfg = self.cfg;
         let mu0 = cfg.scenario.model.material.contact.mu();
         let p0 = Params::base(mu0, cfg.scenario.wall_friction);
         self.k_base = if cfg.calibrate_mu { 1.0 } else { 0.0 };
         if cfg.calibrate_mu {
-            let evals = golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| {
-                self.fitted_loss(Params { mu, ..p0 }, sd0)
-            })?;
+            let evals =
+                golden(cfg.mu_range[0], cfg.mu_range[1], cfg.golden_iters, |mu| self.fitted_loss(Params { mu, ..p0 }))?;
             let (mu, _) = evals.iter().cloned().min_by(|a, b| a.1.total_cmp(&b.1)).expect("evaluations");
             let (_, _, iv) = profile_interval(evals.clone(), &[], 1.0, 1.0);
             self.pb = Params { mu, ..p0 };
@@ -282,12 +406,8 @@ impl WallFitter<'_> {
     }
 
     /// Stage 2, the candidates the rig supports: the grid × μ factors, then golden section on the
-    /// magnitude (with the base's sd). Returns every candidate's evaluated points.
-    fn candidates(
-        &self,
-        sd0: &[[f64; WALL_NF]],
-        notes: &mut Vec<String>,
-    ) -> Result<Vec<(Candidate, Vec<Params>)>, DiagnoseError> {
+    /// magnitude (each point on its own sd). Returns every candidate's evaluated points.
+    fn candidates(&self, notes: &mut Vec<String>) -> Result<Vec<(Candidate, Vec<Params>)>, DiagnoseError> {
         let (cfg, pb) = (self.cfg, self.pb);
         let factors: Vec<f64> = if cfg.calibrate_mu { cfg.mu_factors.clone() } else { vec![1.0] };
         let cands: Vec<Candidate> = cfg
@@ -314,14 +434,14 @@ impl WallFitter<'_> {
                     factors.iter().map(move |&f| Params { mu: (pb.mu * f).clamp(0.01, 2.0), ..pb }.with(cand, m))
                 })
                 .collect();
-            let ls: Vec<f64> = self.ev.z(&self.fitted, &pts, sd0)?.iter().map(|z| loss(z)).collect();
+            let ls: Vec<f64> = self.ev.dev(&self.fitted, &pts, true)?.iter().map(Dev::loss).collect();
             let bi = (0..pts.len()).min_by(|&a, &b| ls[a].total_cmp(&ls[b])).unwrap_or(0);
             let gi = bi / factors.len();
             let (lo, hi) = (grid[gi.saturating_sub(1)], grid[(gi + 1).min(grid.len() - 1)]);
             let mu_g = pts[bi].mu;
             if cfg.refine_iters > 0 && hi > lo {
                 let more = golden(lo.ln(), hi.ln(), cfg.refine_iters.saturating_sub(2), |x| {
-                    self.fitted_loss(Params { mu: mu_g, ..pb }.with(cand, x.exp()), sd0)
+                    self.fitted_loss(Params { mu: mu_g, ..pb }.with(cand, x.exp()))
                 })?;
                 pts.extend(more.into_iter().map(|(x, _)| Params { mu: mu_g, ..pb }.with(cand, x.exp())));
             }
@@ -330,47 +450,45 @@ impl WallFitter<'_> {
         Ok(evaluated)
     }
 
-    /// Stage 3: scores every candidate from its evaluated points against the sd `sd` (no new runs:
-    /// memoised), ranked by fitted loss; with the base model's z on the fitted and held-out sets.
+    /// Stage 3: scores every candidate at the best of its evaluated points (no new runs:
+    /// memoised), on its own sd there, ranked by fitted loss, each beside that sd (one per
+    /// recording); with the base model's z on the fitted and held-out sets, on the base's `sd0`.
+    /// Each loss is the Gaussian deviance relative to the base's sd, Σ z² + Σ ln(sd_c²/sd0²), so a
+    /// candidate is not rewarded for making the rig more chaotic; the held-out gain is the base's
+    /// Σ z² less that. A note per candidate says where its sd rose.
     fn score(
         &self,
         evaluated: &[(Candidate, Vec<Params>)],
-        sd: &[[f64; WALL_NF]],
-    ) -> Result<(Vec<Scored>, [Vec<f64>; 2]), DiagnoseError> {
-        let (pb, k_base) = (self.pb, self.k_base);
-        let zb_fit = self.ev.z(&self.fitted, &[pb], sd)?.remove(0);
-        let zb_ho = self.ev.z(&self.heldout, &[pb], sd)?.remove(0);
-        let lb_fit = loss(&zb_fit);
-        let nfit = zb_fit.iter().filter(|v| v.is_finite()).count();
+        sd0: &[[f64; WALL_NF]],
+        notes: &mut Vec<String>,
+    ) -> Result<ScoredAll, DiagnoseError> {
+        let zb = [
+            self.ev.dev(&self.fitted, &[self.pb], false)?.remove(0).z,
+            self.ev.dev(&self.heldout, &[self.pb], false)?.remove(0).z,
+        ];
+        let nfit = zb[0].iter().filter(|v| v.is_finite()).count();
         let mut out = Vec::new();
         for (cand, pts) in evaluated {
-            let (pc, lfit, interval) = self.profile(*cand, pts, sd, nfit)?;
-            let zc_fit = self.ev.z(&self.fitted, &[pc], sd)?.remove(0);
-            let zc_ho = self.ev.z(&self.heldout, &[pc], sd)?.remove(0);
-            let bic = bic(lb_fit, lfit, k_base, nfit);
-            out.push((
-                CandidateResult::new(*cand, &pc, interval, lfit, loss(&zc_ho), paired_gain(&zb_ho, &zc_ho), bic),
-                pc,
-                *cand,
-                zc_fit.into_iter().chain(zc_ho).collect(),
-            ));
+            let (pc, lfit, interval) = self.profile(*cand, pts, nfit)?;
+            let ho = self.ev.dev(&self.heldout, &[pc], true)?.remove(0);
+            let zc_fit = self.ev.dev(&self.fitted, &[pc], true)?.remove(0).z;
+            let (md, se) = paired_gain(&zb[1], &ho.z);
+            let bic = bic(loss(&zb[0]), lfit, self.k_base, nfit);
+            let r = CandidateResult::new(*cand, &pc, interval, lfit, ho.loss(), (md - ho.pen, se), bic);
+            let sd_c = self.ev.own_sd(&pc)?;
+            notes.extend(scatter_note(&r, self.ev.targets, &sd_c, sd0));
+            out.push(((r, pc, *cand, zc_fit.into_iter().chain(ho.z).collect()), sd_c));
         }
-        out.sort_by(|a, b| a.0.fitted_loss.total_cmp(&b.0.fitted_loss));
-        Ok((out, [zb_fit, zb_ho]))
+        out.sort_by(|a, b| a.0 .0.fitted_loss.total_cmp(&b.0 .0.fitted_loss));
+        Ok((out, zb))
     }
 
-    /// The profile of candidate `cand` over its evaluated points `pts` on the sd `sd` (`nfit`
-    /// fitted residuals): the best point at each magnitude; returns the best point, its fitted
-    /// loss and the magnitude's interval ([`profile_interval`]).
-    fn profile(
-        &self,
-        cand: Candidate,
-        pts: &[Params],
-        sd: &[[f64; WALL_NF]],
-        nfit: usize,
-    ) -> Result<(Params, f64, [f64; 2]), DiagnoseError> {
+    /// The profile of candidate `cand` over its evaluated points `pts` (`nfit` fitted residuals),
+    /// each point's deviance on its own sd: the best point at each magnitude; returns the best
+    /// point, its fitted loss and the magnitude's interval ([`profile_interval`]).
+    fn profile(&self, cand: Candidate, pts: &[Params], nfit: usize) -> Result<(Params, f64, [f64; 2]), DiagnoseError> {
         let dof = (nfit as f64 - self.k_base - 1.0).max(1.0);
-        let ls: Vec<f64> = self.ev.z(&self.fitted, pts, sd)?.iter().map(|z| loss(z)).collect();
+        let ls: Vec<f64> = self.ev.dev(&self.fitted, pts, true)?.iter().map(Dev::loss).collect();
         let mut best: Vec<(f64, f64, Params)> = Vec::new();
         for (p, &l) in pts.iter().zip(&ls) {
             let m = cand.magnitude(p);
@@ -385,96 +503,20 @@ impl WallFitter<'_> {
         Ok((best.iter().find(|b| b.0 == mbest).map_or(self.pb, |b| b.2), lfit, interval))
     }
 
-    /// Stage 4, the scatter at a candidate's fitted point `pc`: run on every scatter seed; where
-    /// its realisations scatter more than the base model's, that variance replaces the base's in
-    /// a copy of `sd0`. Returns that sd and, where it changed, the note saying so.
-    fn scatter_at_fit(
+    /// Stage 5, the verdict: the best candidate if it passes the acceptance rule, its interval
+    /// widened by its realisation error ([`Self::realisation_error`]). Returns `missing_physics`,
+    /// the final model and its parameters.
+    fn verdict(
         &self,
-        c: &CandidateResult,
-        pc: &Params,
-        sd0: &[[f64; WALL_NF]],
-    ) -> Result<(Vec<[f64; WALL_NF]>, Option<String>), DiagnoseError> {
-        let (cfg, ev) = (self.cfg, &self.ev);
-        let mut sd = sd0.to_vec();
-        let ns = cfg.scatter_seeds.max(2) as u64;
-        let jobs: Vec<(usize, u64)> = (0..ev.keys.len()).flat_map(|k| (0..ns).map(move |s| (k, s))).collect();
-        jobs.par_iter().map(|&(k, s)| ev.curve(k, pc, cfg.seed + s).map(|_| ())).collect::<Result<(), _>>()?;
-        let feats: Vec<[f64; WALL_NF]> = (0..ev.targets.len())
-            .flat_map(|i| (0..ns).map(move |s| (i, s)))
-            .map(|(i, s)| ev.features(i, pc, cfg.seed + s))
-            .collect::<Result<_, _>>()?;
-        let mut raised = Vec::new();
-        for (i, t) in ev.targets.iter().enumerate() {
-            for j in (0..WALL_NF).filter(|&j| sd0[i][j].is_finite()) {
-                let v: Vec<f64> =
-                    (0..ns as usize).map(|s| feats[i * ns as usize + s][j]).filter(|x| x.is_finite()).collect();
-                let (_, var) = mean_var(&v);
-                let vb = if t.var_sim[j].is_finite() { t.var_sim[j] } else { 0.0 };
-                if var.is_nan() || var <= vb {
-                    continue;
-                }
-                sd[i][j] = (sd0[i][j].powi(2) + 2.0 * (var - vb)).sqrt();
-                if sd[i][j] > 1.5 * sd0[i][j] {
-                    raised.push(format!(
-                        "{} {} ×{:.1}",
-                        if t.active { "active" } else { "passive" },
-                        crate::wall_recording::WALL_FEATURE_NAMES[j],
-                        sd[i][j] / sd0[i][j]
-                    ));
-                }
-            }
-        }
-        let note = (sd != sd0).then(|| {
-            format!(
-                "{} {:.4} scatters more between packing realisations than the base model; it is scored with its own \
-                 variance where larger, and pays ln(sd²/sd_base²) per region for it{}",
-                c.name,
-                c.value,
-                if raised.is_empty() { String::new() } else { format!(" (sd raised: {})", raised.join(", ")) }
-            )
-        });
-        Ok((sd, note))
-    }
-
-    /// A candidate scored again on its own sd `sd_c` (its realisations' scatter at its fit), the
-    /// base model on `sd0` (its z `zb`, fitted and held out): each loss is the Gaussian deviance
-    /// relative to the base's sd, Σ z² + Σ ln(sd_c²/sd0²), so a candidate is not rewarded for
-    /// making the rig more chaotic. The interval is the profile's over its evaluated points `pts`
-    /// on `sd_c` (the fitted point stays the one whose scatter `sd_c` is).
-    fn rescore(
-        &self,
-        r: &mut Scored,
-        pts: &[Params],
-        sd_c: &[[f64; WALL_NF]],
-        sd0: &[[f64; WALL_NF]],
-        zb: &[Vec<f64>; 2],
-    ) -> Result<(), DiagnoseError> {
-        let penalty = |set: &[usize]| -> f64 {
-            set.iter()
-                .flat_map(|&i| (0..WALL_NF).filter(move |&j| sd0[i][j].is_finite()).map(move |j| (i, j)))
-                .map(|(i, j)| (sd_c[i][j] / sd0[i][j]).powi(2).ln())
-                .sum()
-        };
-        let zc_fit = self.ev.z(&self.fitted, &[r.1], sd_c)?.remove(0);
-        let zc_ho = self.ev.z(&self.heldout, &[r.1], sd_c)?.remove(0);
-        let (lfit, pen_ho) = (loss(&zc_fit) + penalty(&self.fitted), penalty(&self.heldout));
-        let (md, se) = paired_gain(&zb[1], &zc_ho);
-        let nfit = zb[0].iter().filter(|v| v.is_finite()).count();
-        let bic = bic(loss(&zb[0]), lfit, self.k_base, nfit);
-        let (_, _, interval) = self.profile(r.2, pts, sd_c, nfit)?;
-        r.0 = CandidateResult::new(r.2, &r.1, interval, lfit, loss(&zc_ho) + pen_ho, (md - pen_ho, se), bic);
-        r.3 = zc_fit.into_iter().chain(zc_ho).collect();
-        Ok(())
-    }
-
-    /// Stage 5, the verdict: the best candidate if it passes the acceptance rule. Returns
-    /// `missing_physics`, the final model and its parameters.
-    fn verdict(&self, results: &mut [Scored], base_mu: &FittedParameter) -> (String, Params, Vec<FittedParameter>) {
+        results: &mut [Scored],
+        base_mu: &FittedParameter,
+    ) -> Result<(String, Params, Vec<FittedParameter>), DiagnoseError> {
         let mut fitted_params = vec![base_mu.clone()];
-        let Some((r, p, _, _)) = results.first_mut().filter(|r| r.0.passes_acceptance()) else {
-            return ("none".into(), self.pb, fitted_params);
+        let Some((r, p, cand, _)) = results.first_mut().filter(|r| r.0.passes_acceptance()) else {
+            return Ok(("none".into(), self.pb, fitted_params));
         };
         r.accepted = true;
+        self.realisation_error(r, p, *cand)?;
         if self.cfg.calibrate_mu {
             fitted_params[0] =
                 FittedParameter { name: "mu".into(), value: p.mu, interval: [f64::NAN, f64::NAN], unit: "-".into() };
@@ -485,6 +527,29 @@ impl WallFitter<'_> {
             interval: r.interval,
             unit: r.unit.clone(),
         });
-        (r.name.clone(), *p, fitted_params)
+        Ok((r.name.clone(), *p, fitted_params))
+    }
+
+    /// Stage 6, the realisation error of the accepted fit `r` (candidate `cand` at `p`): the
+    /// magnitude refitted on `interval_seeds` other sets of packing realisations (replicas
+    /// 1, 2, …: seeds `seed + 1000·k` on), each the minimum of a parabola through the deviances at
+    /// the best magnitude, its grid neighbours and the log-midpoints between them
+    /// ([`refit_magnitudes`]); their spread widens the profile interval
+    /// ([`realisation_interval`]). Sets `r.interval` and `r.interval_seed_estimates`. Why: the
+    /// profile measures the noise of one set of realisations' deviance, and where the response
+    /// is rugged (a lattice backfill's wall friction ratio in μ_w) another set puts the best
+    /// magnitude elsewhere.
+    fn realisation_error(&self, r: &mut CandidateResult, p: &Params, cand: Candidate) -> Result<(), DiagnoseError> {
+        let mags = refit_magnitudes(cand, r.value);
+        let pts: Vec<Params> = mags.iter().map(|&m| p.with(cand, m)).collect();
+        let mut estimates = Vec::new();
+        for rep in 1..=self.cfg.interval_seeds as u64 {
+            let ls = self.ev.dev_on(&self.fitted, &pts, true, rep)?;
+            let prof: Vec<(f64, f64)> = mags.iter().zip(&ls).map(|(m, d)| (m.ln(), d.loss())).collect();
+            estimates.push(parabola_min(&prof).0.exp());
+        }
+        r.interval = realisation_interval(r.value, r.interval_profile, &estimates);
+        r.interval_seed_estimates = estimates;
+        Ok(())
     }
 }

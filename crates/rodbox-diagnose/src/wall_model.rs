@@ -24,6 +24,19 @@ pub struct WallDiagnoseConfig {
     pub scenario: WallTestSpec,
     /// Packing realisations per recording (default 3, at least 2).
     pub scatter_seeds: usize,
+    /// Realisations whose mean the fit compares at each parameter point (default 3; 1 to
+    /// `scatter_seeds`): the first ones of the scatter seeds, the same at every point (common
+    /// random numbers). Why more than one: a lattice backfill's wall friction ratio is chaotic in
+    /// the wall friction (on LAMMPS case 2, μ_w 0.14 / 0.19 / 0.24 / 0.30 gave active ratios of
+    /// 0.109 / 0.138 / 0.077 / 0.109 over 3 realisations, 0.003–0.035 sd), so a fit on one
+    /// realisation followed its noise.
+    #[serde(default = "default_fit_realisations")]
+    pub fit_realisations: usize,
+    /// Other sets of `fit_realisations` realisations on which an accepted magnitude is refitted,
+    /// whose spread widens its interval (default 2; 0: the profile interval alone; see
+    /// [`crate::wall_fit`]).
+    #[serde(default = "default_interval_seeds")]
+    pub interval_seeds: usize,
     /// Relative model-form tolerance added to every region's sd, as a fraction of the recorded
     /// value's magnitude (default 0.02).
     pub model_tolerance: f64,
@@ -102,6 +115,12 @@ pub enum WallHoldout {
 fn default_wall_candidates() -> Vec<Candidate> {
     vec![Candidate::WallFriction, Candidate::Cohesion, Candidate::RollingResistance, Candidate::HertzContact]
 }
+fn default_fit_realisations() -> usize {
+    3
+}
+fn default_interval_seeds() -> usize {
+    2
+}
 fn default_mu_range() -> [f64; 2] {
     [0.05, 1.5]
 }
@@ -123,6 +142,8 @@ impl Default for WallDiagnoseConfig {
         Self {
             scenario: WallTestSpec::default(),
             scatter_seeds: 3,
+            fit_realisations: default_fit_realisations(),
+            interval_seeds: default_interval_seeds(),
             model_tolerance: 0.02,
             seed: 1,
             candidates: default_wall_candidates(),
@@ -303,7 +324,8 @@ pub(crate) struct Target {
     pub features: [f64; WALL_NF],
     /// sd of one evaluation's residual per region (NaN: the region is not compared).
     pub sd: [f64; WALL_NF],
-    /// The base model's realisation variance per region (its part `2·var` of `sd²`).
+    /// The base model's realisation variance per region (its part `(1 + 1/n)·var` of `sd²`, n
+    /// the fit's realisations per point).
     pub var_sim: [f64; WALL_NF],
 }
 

@@ -101,6 +101,12 @@ fn nothing_hidden_gives_none() {
     assert_eq!(d.missing_physics, "none", "{:?}", d.candidates);
     assert_eq!(d.candidates.len(), 2);
     assert!(d.candidates.iter().all(|c| !c.accepted));
+    // the fit evaluates the base model on the mean of all its realisations here, so its fitted
+    // loss is the residual table's Σ z² over the fitted (active) recording
+    assert_eq!(d.fit_realisations, d.scatter_seeds);
+    let table: f64 = d.residuals.iter().filter(|r| r.mode == "active" && r.z.is_finite()).map(|r| r.z * r.z).sum();
+    let e = d.errors.expect("errors");
+    assert!((e.fitted_before - table).abs() <= 1e-9 * table.max(1.0), "fit {} vs table {table}", e.fitted_before);
 }
 
 #[test]
