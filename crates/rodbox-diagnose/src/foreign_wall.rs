@@ -75,8 +75,8 @@ pub struct WallForeignConfig {
 }
 
 impl WallForeignConfig {
-    /// The foreign wall proof of docs/validation.md: 6 cases (3 nulls, 2 wall friction, 1 rolling
-    /// resistance), `wall.in`'s travel (2.1 mm active, 10.5 mm passive), a record every 1–2
+    /// The foreign wall proof of docs/validation.md: 7 cases (3 nulls, 2 wall friction, 1 rolling
+    /// resistance, 1 Hertz contact), `wall.in`'s travel (2.1 mm active, 10.5 mm passive), a record every 1–2
     /// LAMMPS records, the wall diagnosis's defaults (candidates wall friction, rolling
     /// resistance and Hertz contact; passive held out).
     pub fn full() -> Result<Self, DiagnoseError> {
@@ -84,7 +84,7 @@ impl WallForeignConfig {
         let mut diagnose = WallDiagnoseConfig { scenario: lammps_wall_rig()?, ..Default::default() };
         diagnose.candidates.retain(|c| *c != crate::Candidate::Cohesion);
         Ok(Self {
-            cases: vec![E::None, E::WallFriction, E::Rolling, E::None, E::WallFriction, E::None],
+            cases: vec![E::None, E::WallFriction, E::Rolling, E::None, E::WallFriction, E::None, E::Hertz],
             records: [41, 202],
             max_stride: 2,
             seed: 19,
@@ -320,16 +320,22 @@ mod tests {
     fn cases_are_drawn_whatever_is_selected_and_alternate_declared_branches() {
         let full = WallForeignConfig::full().unwrap();
         let all = plan_wall_cases(&full).unwrap();
-        assert_eq!(all.len(), 6);
+        assert_eq!(all.len(), 7);
         assert_eq!(all.iter().filter(|c| c.effect == ForeignEffect::None).count(), 3);
+        assert!(all[6].vars.iter().any(|(k, _)| k == "HERTZ"));
+        // a case appended to the list leaves every earlier case's draws as they were
+        let first6 = plan_wall_cases(&WallForeignConfig { cases: full.cases[..6].to_vec(), ..full.clone() }).unwrap();
+        for (a, b) in first6.iter().zip(&all) {
+            assert_eq!((a.truth, &a.vars, a.strides, a.noise_seed), (b.truth, &b.vars, b.strides, b.noise_seed));
+        }
         let only = plan_wall_cases(&WallForeignConfig { only_cases: vec![2], ..full.clone() }).unwrap();
         assert_eq!((only.len(), only[0].truth, &only[0].vars), (1, all[1].truth, &all[1].vars));
         assert!(all[1].vars.iter().any(|(k, _)| k == "MUW") && all[0].vars.len() == 1);
         assert!(all[0].declared && !all[1].declared);
         let bad = WallForeignConfig { cases: vec![ForeignEffect::Adhesion], ..full.clone() };
         assert!(plan_wall_cases(&bad).unwrap_err().to_string().contains("cohesion"));
-        let bad = WallForeignConfig { only_cases: vec![7], ..full };
-        assert!(plan_wall_cases(&bad).unwrap_err().to_string().contains("case 7"));
+        let bad = WallForeignConfig { only_cases: vec![8], ..full };
+        assert!(plan_wall_cases(&bad).unwrap_err().to_string().contains("case 8"));
     }
 
     #[test]
