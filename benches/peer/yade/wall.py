@@ -15,6 +15,8 @@
 #   JIT   = uniform random displacement of each lattice site in [-JIT, JIT] in x and y (m), default 0.
 #           numpy RandomState(4711): the same law as wall.in's `displace_atoms random`, not the same
 #           draws (LAMMPS's generator is not reproduced)
+#   SEED  = seed of the jitter draws, default 4711 (wall.in's; another seed gives another realisation
+#           at the same JIT)
 #   MUW   = friction coefficient of the retaining wall (floor and left wall stay frictionless)
 #   ROLL, HERTZ: not supported (exits with an error when > 0). YADE's ViscElMat rolling resistance
 #           (mR, mRtype 1/2) is a velocity-proportional moment without a rolling spring or a cap, not
@@ -65,7 +67,7 @@ import sys
 import numpy as np
 
 ARGS = {"MODE": "active", "OUT": ".", "VW": "0.005", "DT": "8e-6", "NREC": "1300", "NRECS": "0",
-        "JIT": "0.0", "MUW": "0.0", "ROLL": "0.0", "HERTZ": "0.0"}
+        "JIT": "0.0", "SEED": "4711", "MUW": "0.0", "ROLL": "0.0", "HERTZ": "0.0"}
 for a in sys.argv[1:]:
     k, sep, v = a.partition("=")
     if not sep or k not in ARGS:
@@ -105,7 +107,7 @@ floor = O.bodies.append(utils.wall(0.0, axis=1, sense=1, material=side_mat))
 left = O.bodies.append(utils.wall(0.0, axis=0, sense=1, material=side_mat))
 rwall = O.bodies.append(utils.wall(W, axis=0, sense=-1, material=rw_mat))
 
-rng = np.random.RandomState(4711)
+rng = np.random.RandomState(int(ARGS["SEED"]))
 ids = []
 for j in range(NY):
     y = r + j * d * math.sqrt(3.0) / 2.0
