@@ -54,11 +54,12 @@
 #   -x force on the left wall, F_floor = -y force on the floor, KE = translational kinetic energy
 #   (full-step velocities), ymax = the highest disk centre. H = ymax + r at rest.
 # What differs from LAMMPS (see README.md): the dashpot never pulls (YADE clips a negative total
-# normal force to 0; LAMMPS lets it attract at the end of a damped contact), the lever arm of the
-# contact forces is the distance to the contact point (r - delta/2), not r, the integrator is
-# leapfrog (forces with x(n) and v(n-1/2)) where LAMMPS's velocity Verlet uses v(n+1/2) after the
-# first half kick, and the shear history is rotated with the contact (LAMMPS pair granular projects
-# and rescales it).
+# normal force to 0, and the Coulomb cap with it; LAMMPS without `limit_damping` lets the contact
+# attract at the end of a damped contact and keeps mu |F_n| of that pull as the cap), the lever arm
+# of the contact forces is the distance to the contact point (r - delta/2), not r, and the shear
+# force is rotated with the contact (LAMMPS pair granular projects the history and rescales it).
+# The integrators are the same sequence (YADE's leapfrog and LAMMPS's velocity Verlet both give the
+# forces of step n from x(n) and v(n - 1/2)).
 
 import math
 import os
