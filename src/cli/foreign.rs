@@ -1,7 +1,7 @@
-//! `rodbox prove --foreign lammps [--wall]`: the other code of the foreign proofs. The library
-//! draws the cases, makes the instrument's recordings and diagnoses them
-//! ([`rodbox_diagnose::foreign`], [`rodbox_diagnose::foreign_wall`]); starting `lmp` and keeping
-//! its files, which a library must not do, is here.
+//! `rodbox prove --foreign lammps [--wall]`, `rodbox prove --foreign yade --wall`: the other code
+//! of the foreign proofs. The library draws the cases, makes the instrument's recordings and
+//! diagnoses them ([`rodbox_diagnose::foreign`], [`rodbox_diagnose::foreign_wall`]); starting
+//! `lmp` or `yade` and keeping their files, which a library must not do, is here.
 
 use super::diagnose::{run_proof, ProveArgs};
 use anyhow::Result;
@@ -20,7 +20,7 @@ pub(super) fn prove_foreign(a: ProveArgs) -> Result<()> {
     if !a.cases.is_empty() {
         cfg.only_cases = a.cases;
     }
-    let mut code = LammpsRuns { lmp: a.lmp, dir: a.out.join("lammps") };
+    let mut code = PeerRuns { exe: a.lmp, dir: a.out.join("lammps"), peer: Peer::Lammps };
     run_proof(
         &a.out,
         a.quiet,
@@ -30,28 +30,68 @@ pub(super) fn prove_foreign(a: ProveArgs) -> Result<()> {
     )
 }
 
-/// The other code of both foreign proofs: `lmp` run in `DIR/case_<k>/lammps` (the input, the
-/// adhesion table, LAMMPS's records, dumps and logs), the instrument's recordings (and packings)
-/// kept in `DIR/case_<k>`.
-struct LammpsRuns {
-    lmp: PathBuf,
+/// The other code of a foreign proof: `lmp` (both proofs) or `yade` (the wall's) run in
+/// `DIR/case_<k>/<code>` (the input, the adhesion table, the code's records, dumps and logs), the
+/// instrument's recordings (and packings) kept in `DIR/case_<k>`.
+struct PeerRuns {
+    exe: PathBuf,
     dir: PathBuf,
+    peer: Peer,
 }
 
-impl LammpsRuns {
+/// Which code a [`PeerRuns`] starts.
+#[derive(Clone, Copy, PartialEq)]
+enum Peer {
+    Lammps,
+    Yade,
+}
+
+impl Peer {
+    fn name(self) -> &'static str {
+        match self {
+            Peer::Lammps => "LAMMPS",
+            Peer::Yade => "YADE",
+        }
+    }
+
+    /// The wall test's input: its file name in the case folder and its text.
+    fn wall_input(self) -> (&'static str, &'static str) {
+        use rodbox_diagnose::foreign_wall::{WALL_IN, WALL_PY};
+        match self {
+            Peer::Lammps => ("wall.in", WALL_IN),
+            Peer::Yade => ("wall.py", WALL_PY),
+        }
+    }
+
+    /// The arguments of one branch of a wall case (YADE: its jitter seed 4711 + the case).
+    fn wall_args(
+        self,
+        case: &rodbox_diagnose::foreign_wall::WallForeignCase,
+        passive: bool,
+        records: usize,
+    ) -> Result<Vec<String>, DiagnoseError> {
+        use rodbox_diagnose::foreign_wall::{wall_lammps_args, wall_yade_args};
+        match self {
+            Peer::Lammps => Ok(wall_lammps_args(passive, records, &case.vars)),
+            Peer::Yade => wall_yade_args(passive, records, &case.vars, 4711 + case.case as u64),
+        }
+    }
+}
+
+impl PeerRuns {
     fn case_dir(&self, case: usize) -> PathBuf {
         self.dir.join(format!("case_{case}"))
     }
 
     /// One branch of the wall proof: run, or read back where its run finished with the same input
-    /// and arguments (its `done_MODE.txt`), so an interrupted proof loses no LAMMPS run; returns
-    /// `rec_MODE.csv`.
+    /// and arguments (its `done_MODE.txt`), so an interrupted proof loses no run of the other
+    /// code; returns `rec_MODE.csv`.
     fn branch(&self, dir: &Path, passive: bool, args: &[String]) -> Result<String, DiagnoseError> {
         let mode = if passive { "passive" } else { "active" };
         let (rec, done) = (dir.join(format!("rec_{mode}.csv")), dir.join(format!("done_{mode}.txt")));
-        let stamp = format!("{}\n{}", args.join(" "), rodbox_diagnose::foreign_wall::WALL_IN);
+        let stamp = format!("{}\n{}", args.join(" "), self.peer.wall_input().1);
         if std::fs::read_to_string(&done).ok().as_deref() != Some(stamp.as_str()) {
-            run_lmp(&self.lmp, dir, args, mode)?;
+            run_peer(&self.exe, self.peer, dir, args, mode)?;
             rodbox::output::write_atomic(&done, &stamp).map_err(|e| DiagnoseError::Input(format!("{e:#}")))?;
         }
         std::fs::read_to_string(&rec).map_err(|e| io_err(&rec, e))
@@ -62,7 +102,7 @@ fn io_err(p: &Path, e: std::io::Error) -> DiagnoseError {
     DiagnoseError::Input(format!("foreign proof, {}: {e}", p.display()))
 }
 
-impl rodbox_diagnose::foreign::ForeignCode for LammpsRuns {
+impl rodbox_diagnose::foreign::ForeignCode for PeerRuns {
     fn run(
         &mut self,
         case: &rodbox_diagnose::foreign::ForeignCase,
@@ -81,7 +121,7 @@ impl rodbox_diagnose::foreign::ForeignCode for LammpsRuns {
         stresses_pa
             .par_iter()
             .map(|&sg| {
-                run_lmp(&self.lmp, &dir, &lammps_args(sg, &case.vars), &format!("SIG = {sg:.0} Pa"))?;
+                run_peer(&self.exe, self.peer, &dir, &lammps_args(sg, &case.vars), &format!("SIG = {sg:.0} Pa"))?;
                 let (rec, dump) = lammps_outputs(sg);
                 let rd = |n: &str| std::fs::read_to_string(dir.join(n)).map_err(|e| io_err(&dir.join(n), e));
                 Ok((rd(&rec)?, rd(&dump)?))
@@ -106,17 +146,20 @@ impl rodbox_diagnose::foreign::ForeignCode for LammpsRuns {
     }
 }
 
-/// Runs `lmp ARGS` in `dir`; an error names `what` (the run) and the tail of LAMMPS's output.
-fn run_lmp(lmp: &Path, dir: &Path, args: &[String], what: &str) -> Result<(), DiagnoseError> {
-    let out = std::process::Command::new(lmp)
+/// Runs `exe ARGS` in `dir`; an error names `what` (the run) and the tail of the code's output
+/// (stdout and stderr: YADE's script errors go to stderr).
+fn run_peer(exe: &Path, peer: Peer, dir: &Path, args: &[String], what: &str) -> Result<(), DiagnoseError> {
+    let out = std::process::Command::new(exe)
         .current_dir(dir)
         .args(args)
         .output()
-        .map_err(|e| DiagnoseError::Input(format!("foreign proof: cannot run {}: {e}", lmp.display())))?;
+        .map_err(|e| DiagnoseError::Input(format!("foreign proof: cannot run {}: {e}", exe.display())))?;
     if !out.status.success() {
-        let tail: Vec<String> = String::from_utf8_lossy(&out.stdout).lines().rev().take(5).map(String::from).collect();
+        let text = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        let tail: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).rev().take(5).collect();
         return Err(DiagnoseError::Input(format!(
-            "LAMMPS failed at {what} in {}: {}",
+            "{} failed at {what} in {}: {}",
+            peer.name(),
             dir.display(),
             tail.join(" | ")
         )));
@@ -124,38 +167,52 @@ fn run_lmp(lmp: &Path, dir: &Path, args: &[String], what: &str) -> Result<(), Di
     Ok(())
 }
 
-/// `rodbox prove --foreign lammps --wall`: LAMMPS makes both branches of each case (in
-/// `OUT/lammps/case_<k>`), rodbox diagnoses them blind.
+/// Whether `yade` runs (`yade --version`), else why not.
+fn yade_available(yade: &Path) -> Result<(), String> {
+    match std::process::Command::new(yade).arg("--version").output() {
+        Ok(o) if o.status.success() => Ok(()),
+        Ok(o) => Err(format!("{} --version exited with {}", yade.display(), o.status)),
+        Err(e) => Err(format!("{} not found ({e}); install YADE (apt-get install yade)", yade.display())),
+    }
+}
+
+/// `rodbox prove --foreign lammps|yade --wall`: LAMMPS or YADE makes both branches of each case
+/// (in `OUT/<code>/case_<k>`), rodbox diagnoses them blind.
 pub(super) fn prove_foreign_wall(a: ProveArgs) -> Result<()> {
-    if let Err(why) = rodbox_diagnose::foreign::lammps_available(&a.lmp) {
-        println!("prove --foreign lammps --wall skipped: {why}");
+    use rodbox_diagnose::WallForeignConfig;
+    let peer = if a.foreign.as_deref() == Some("yade") { Peer::Yade } else { Peer::Lammps };
+    let (exe, avail) = match peer {
+        Peer::Lammps => (a.lmp.clone(), rodbox_diagnose::foreign::lammps_available(&a.lmp)),
+        Peer::Yade => (a.yade.clone(), yade_available(&a.yade)),
+    };
+    let what = format!("prove --foreign {} --wall", peer.name().to_lowercase());
+    if let Err(why) = avail {
+        println!("{what} skipped: {why}");
         return Ok(());
     }
-    use rodbox_diagnose::WallForeignConfig;
-    let mut cfg = if a.quick { WallForeignConfig::quick()? } else { WallForeignConfig::full()? };
+    let full = if peer == Peer::Yade { WallForeignConfig::yade()? } else { WallForeignConfig::full()? };
+    let mut cfg = if a.quick { full.reduced() } else { full };
     if !a.cases.is_empty() {
         cfg.only_cases = a.cases;
     }
-    let mut code = LammpsRuns { lmp: a.lmp, dir: a.out.join("lammps") };
+    let mut code = PeerRuns { exe, dir: a.out.join(peer.name().to_lowercase()), peer };
     let run = |ctl: &rodbox_scenarios::Control| rodbox_diagnose::prove_foreign_wall(&cfg, &mut code, ctl);
-    run_proof(&a.out, a.quiet, "prove --foreign lammps --wall", run, |d| d.report())
+    run_proof(&a.out, a.quiet, &what, run, |d| d.report())
 }
 
-impl rodbox_diagnose::foreign_wall::WallForeignCode for LammpsRuns {
+impl rodbox_diagnose::foreign_wall::WallForeignCode for PeerRuns {
     fn run(
         &mut self,
         case: &rodbox_diagnose::foreign_wall::WallForeignCase,
         records: [usize; 2],
     ) -> Result<[String; 2], DiagnoseError> {
-        use rodbox_diagnose::foreign_wall::{wall_lammps_args, WALL_IN};
-        let dir = self.case_dir(case.case).join("lammps");
+        let dir = self.case_dir(case.case).join(self.peer.name().to_lowercase());
         std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
-        let input = dir.join("wall.in");
-        std::fs::write(&input, WALL_IN).map_err(|e| io_err(&input, e))?;
-        let (act, pas) = rayon::join(
-            || self.branch(&dir, false, &wall_lammps_args(false, records[0], &case.vars)),
-            || self.branch(&dir, true, &wall_lammps_args(true, records[1], &case.vars)),
-        );
+        let (name, text) = self.peer.wall_input();
+        let input = dir.join(name);
+        std::fs::write(&input, text).map_err(|e| io_err(&input, e))?;
+        let args = [self.peer.wall_args(case, false, records[0])?, self.peer.wall_args(case, true, records[1])?];
+        let (act, pas) = rayon::join(|| self.branch(&dir, false, &args[0]), || self.branch(&dir, true, &args[1]));
         Ok([act?, pas?])
     }
 

@@ -40,6 +40,11 @@ use std::time::Instant;
 /// The LAMMPS input of the foreign wall proof (`benches/peer/foreign/wall.in`).
 pub const WALL_IN: &str = include_str!("../../../benches/peer/foreign/wall.in");
 
+/// `benches/peer/yade/wall.py`: the same test for YADE (`yade -n -j1 -x wall.py KEY=VALUE ...`),
+/// writing the same `rec_MODE.csv`. Its README says what it matches and where the two codes'
+/// models differ (no pulling dashpot in YADE; no rolling resistance or Hertz law like LAMMPS's).
+pub const WALL_PY: &str = include_str!("../../../benches/peer/yade/wall.py");
+
 /// The rig of `wall.in` as its description gives it (`benches/peer/wall-active.json`).
 const WALL_RIG_JSON: &str = include_str!("../../../benches/peer/wall-active.json");
 
@@ -93,16 +98,30 @@ impl WallForeignConfig {
         })
     }
 
+    /// The foreign wall proof on YADE's recordings (`benches/peer/yade/wall.py`): 6 cases (3 nulls,
+    /// 3 wall friction: YADE has no law like LAMMPS's rolling resistance or Hertz contact), drawn
+    /// from their own seed, otherwise as [`Self::full`].
+    pub fn yade() -> Result<Self, DiagnoseError> {
+        use ForeignEffect as E;
+        let cases = vec![E::None, E::WallFriction, E::None, E::WallFriction, E::None, E::WallFriction];
+        Ok(Self { cases, seed: 23, ..Self::full()? })
+    }
+
     /// The reduced foreign wall proof (CI, `--quick`): case 1 (a null) of the full proof's draws
     /// unless `only_cases` says otherwise, 1.04 mm active and 2.08 mm passive, wall friction the
     /// only candidate, two realisations and a short refinement.
     pub fn quick() -> Result<Self, DiagnoseError> {
-        let mut c = Self { only_cases: vec![1], records: [20, 40], ..Self::full()? };
+        Ok(Self::full()?.reduced())
+    }
+
+    /// `self` reduced as [`Self::quick`] reduces [`Self::full`].
+    pub fn reduced(self) -> Self {
+        let mut c = Self { only_cases: vec![1], records: [20, 40], ..self };
         let d = &mut c.diagnose;
         d.candidates = vec![crate::Candidate::WallFriction];
         d.scatter_seeds = 2;
         d.refine_iters = 2;
-        Ok(c)
+        c
     }
 }
 
@@ -168,6 +187,28 @@ pub fn wall_lammps_args(passive: bool, records: usize, vars: &[(String, String)]
         a.extend([String::from("-var"), k.clone(), v.clone()]);
     }
     a
+}
+
+/// The `yade` arguments of one branch of a case, for `yade` started in a folder holding
+/// [`WALL_PY`] as `wall.py`: the variables of [`wall_lammps_args`] as `KEY=VALUE` words, and
+/// `SEED` (the jitter's draws; YADE's are numpy's, so a case's realisation is its own). Refused
+/// where the case conceals an effect that YADE has no law for (`ROLL`, `HERTZ`).
+pub fn wall_yade_args(
+    passive: bool,
+    records: usize,
+    vars: &[(String, String)],
+    seed: u64,
+) -> Result<Vec<String>, DiagnoseError> {
+    if let Some((k, _)) = vars.iter().find(|(k, _)| k == "ROLL" || k == "HERTZ") {
+        return Err(DiagnoseError::Input(format!(
+            "cases: YADE's wall test has no law for {k} (benches/peer/yade/README.md); conceal wall friction or nothing"
+        )));
+    }
+    let mode = if passive { "passive" } else { "active" };
+    let mut a: Vec<String> = ["-n", "-j1", "-x", "wall.py"].iter().map(|x| x.to_string()).collect();
+    a.extend([format!("MODE={mode}"), "OUT=.".into(), format!("NRECS={records}"), format!("SEED={seed}")]);
+    a.extend(vars.iter().map(|(k, v)| format!("{k}={v}")));
+    Ok(a)
 }
 
 /// The instrument's recording of a LAMMPS `rec_MODE.csv` (see the module docs): the at-rest
@@ -344,6 +385,25 @@ mod tests {
         let want = ["-in", "wall.in", "-var", "MODE", "passive", "-var", "OUT", ".", "-log", "log_passive.txt"];
         assert_eq!(&a[..10], &want.map(String::from));
         assert_eq!(&a[10..], &["-var", "NRECS", "40", "-var", "MUW", "0.2"].map(String::from));
+    }
+
+    #[test]
+    fn yade_args_are_key_value_words_and_refuse_laws_yade_lacks() {
+        let a =
+            wall_yade_args(false, 20, &[("JIT".into(), "1e-6".into()), ("MUW".into(), "0.2".into())], 4712).unwrap();
+        let want =
+            ["-n", "-j1", "-x", "wall.py", "MODE=active", "OUT=.", "NRECS=20", "SEED=4712", "JIT=1e-6", "MUW=0.2"];
+        assert_eq!(a, want.map(String::from));
+        for k in ["ROLL", "HERTZ"] {
+            let e = wall_yade_args(true, 40, &[(k.into(), "0.1".into())], 1).unwrap_err().to_string();
+            assert!(e.contains(k) && e.contains("YADE"), "{e}");
+        }
+        // the YADE proof conceals only what wall.py can: every case's variables pass
+        let y = WallForeignConfig::yade().unwrap();
+        for c in plan_wall_cases(&y).unwrap() {
+            assert!(wall_yade_args(false, 41, &c.vars, 1).is_ok(), "{:?}", c.vars);
+        }
+        assert_eq!(y.cases.iter().filter(|e| **e == ForeignEffect::None).count(), 3);
     }
 
     #[test]
