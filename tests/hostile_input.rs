@@ -194,3 +194,12 @@ fn ctrl_c_exits_130_with_partial_marks_and_sigterm_143() {
     assert_eq!(code, Some(143), "{stdout}");
     assert!(stdout.starts_with("PARTIAL"), "{stdout}");
 }
+
+#[test]
+fn a_foreign_proof_on_a_test_the_code_has_no_input_for_is_refused() {
+    let d = tmp("foreign");
+    let err = refused(rodbox().args(["prove", "--foreign", "yade", "--out"]).arg(d.join("y")), TWO_S);
+    assert!(err.contains("--foreign yade needs --wall"), "{err}");
+    let err = refused(rodbox().args(["prove", "--wall", "--out"]).arg(d.join("w")), TWO_S);
+    assert!(err.contains("--wall needs --foreign lammps or --foreign yade"), "{err}");
+}
