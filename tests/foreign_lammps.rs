@@ -4,6 +4,8 @@
 //! `cohesion` after the base calibration moved μ from 0.382 to 0.532). Skipped, with a printed
 //! reason, when `lmp` is absent; about 2 minutes on 2 cores.
 
+mod foreign_common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -15,24 +17,10 @@ fn have_lmp() -> bool {
     ok
 }
 
-/// Runs `rodbox prove --foreign lammps ARGS --quick` into a fresh temporary folder; returns the
-/// folder, `prove.json` and stdout, or None (with the reason printed) when `lmp` is absent.
+/// Runs `rodbox prove --foreign lammps ARGS --quick` ([`foreign_common::quick_proof`]), or
+/// None (with the reason printed) when `lmp` is absent.
 fn quick_proof(args: &[&str], tag: &str) -> Option<(PathBuf, serde_json::Value, String)> {
-    if !have_lmp() {
-        return None;
-    }
-    let out: PathBuf = std::env::temp_dir().join(format!("rodbox-foreign-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let o = Command::new(env!("CARGO_BIN_EXE_rodbox"))
-        .args(["prove", "--foreign", "lammps", "--quick", "--quiet", "--out"])
-        .arg(&out)
-        .args(args)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
-    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
-    let js = serde_json::from_str(&std::fs::read_to_string(out.join("prove.json")).unwrap()).unwrap();
-    Some((out, js, stdout))
+    have_lmp().then(|| foreign_common::quick_proof("lammps", args, tag))
 }
 
 #[test]
@@ -70,14 +58,6 @@ fn a_lammps_wall_null_is_not_named() {
     for f in ["active.csv", "passive.csv", "lammps/rec_passive.csv", "lammps/done_active.txt"] {
         assert!(dir.join(f).exists(), "{} missing", dir.join(f).display());
     }
-    // the at-rest state is compared like with like: K0 of both recordings within 2 sd
-    let d: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("case_1/diagnosis.json")).unwrap()).unwrap();
-    let k0: Vec<&serde_json::Value> =
-        d["residuals"].as_array().unwrap().iter().filter(|r| r["region"] == "k0").collect();
-    assert_eq!(k0.len(), 2, "{}", d["residuals"]);
-    for r in k0 {
-        assert!(r["z"].as_f64().unwrap().abs() < 2.0, "K0 off: {r}");
-    }
+    foreign_common::assert_wall_k0_within_2sd(&out);
     let _ = std::fs::remove_dir_all(&out);
 }
