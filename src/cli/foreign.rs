@@ -167,15 +167,6 @@ fn run_peer(exe: &Path, peer: Peer, dir: &Path, args: &[String], what: &str) -> 
     Ok(())
 }
 
-/// Whether `yade` runs (`yade --version`), else why not.
-fn yade_available(yade: &Path) -> Result<(), String> {
-    match std::process::Command::new(yade).arg("--version").output() {
-        Ok(o) if o.status.success() => Ok(()),
-        Ok(o) => Err(format!("{} --version exited with {}", yade.display(), o.status)),
-        Err(e) => Err(format!("{} not found ({e}); install YADE (apt-get install yade)", yade.display())),
-    }
-}
-
 /// `rodbox prove --foreign lammps|yade --wall`: LAMMPS or YADE makes both branches of each case
 /// (in `OUT/<code>/case_<k>`), rodbox diagnoses them blind.
 pub(super) fn prove_foreign_wall(a: ProveArgs) -> Result<()> {
@@ -183,7 +174,7 @@ pub(super) fn prove_foreign_wall(a: ProveArgs) -> Result<()> {
     let peer = if a.foreign.as_deref() == Some("yade") { Peer::Yade } else { Peer::Lammps };
     let (exe, avail) = match peer {
         Peer::Lammps => (a.lmp.clone(), rodbox_diagnose::foreign::lammps_available(&a.lmp)),
-        Peer::Yade => (a.yade.clone(), yade_available(&a.yade)),
+        Peer::Yade => (a.yade.clone(), rodbox_diagnose::foreign::code_available(&a.yade, "--version", "YADE", "yade")),
     };
     let what = format!("prove --foreign {} --wall", peer.name().to_lowercase());
     if let Err(why) = avail {

@@ -402,10 +402,16 @@ pub trait ForeignCode {
 
 /// Whether `lmp` runs (`lmp -h`); the reason when it does not.
 pub fn lammps_available(lmp: &Path) -> Result<(), String> {
-    match Command::new(lmp).arg("-h").output() {
+    code_available(lmp, "-h", "LAMMPS", "lammps")
+}
+
+/// Whether `exe PROBE` runs; the reason when it does not, with the Debian `package` that
+/// installs `name`.
+pub fn code_available(exe: &Path, probe: &str, name: &str, package: &str) -> Result<(), String> {
+    match Command::new(exe).arg(probe).output() {
         Ok(o) if o.status.success() => Ok(()),
-        Ok(o) => Err(format!("{} -h exited with {}", lmp.display(), o.status)),
-        Err(e) => Err(format!("{} not found ({e}); install LAMMPS (apt-get install lammps)", lmp.display())),
+        Ok(o) => Err(format!("{} {probe} exited with {}", exe.display(), o.status)),
+        Err(e) => Err(format!("{} not found ({e}); install {name} (apt-get install {package})", exe.display())),
     }
 }
 
