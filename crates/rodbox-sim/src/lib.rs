@@ -23,6 +23,7 @@
 //! a user time step above it is refused.
 #![warn(missing_docs)]
 
+mod fast;
 mod measure;
 mod spec;
 mod world;
