@@ -766,6 +766,13 @@ fn run_branch(
 
 /// The backfill (jittered if asked) in its box, the box width, and the packing's porosity with its
 /// definition.
+/// The wall test's Verlet skin when the model sets none, in rod diameters (the engine's
+/// default is 0.1). The backfill moves far less than a skin between list builds in every phase,
+/// so a thinner skin only drops far candidates: the results are the same bits (a candidate that
+/// does not touch gives zeros and restarts its history, see `ContactModel::force`), and the
+/// paper-size test runs in ~0.92x the time (docs/performance.md).
+const WALL_SKIN_D: Real = 0.05;
+
 fn build_world(spec: &WallTestSpec) -> Result<(Simulation, Real, Real, String), ScenarioError> {
     let (mut disks, packing_porosity, packing_def) = build_disks(spec)?;
     if spec.initial_jitter_m > 0.0 {
@@ -777,6 +784,7 @@ fn build_world(spec: &WallTestSpec) -> Result<(Simulation, Real, Real, String), 
     let width = spec.columns as Real * spec.diameter;
     let h0 = disks.iter().map(|d| d.pos.y + d.radius).fold(0.0, Real::max);
     let mut model = spec.model;
+    model.skin = model.skin.or(Some(WALL_SKIN_D * spec.diameter));
     if model.material.contact.damping == DampingSpec::None && spec.contact_damping_ratio > 0.0 {
         let r = spec.contact_damping_ratio;
         model.material.contact.damping = DampingSpec::CriticalRatio { normal: r, tangential: r };

@@ -301,3 +301,25 @@ fn the_vertical_wall_force_is_bounded_by_the_walls_friction() {
         }
     }
 }
+
+/// The skin only picks the candidate pairs: the wall test's default (0.05 d) and the engine's
+/// (0.1 d), or a thinner one, give the same bits in every curve and coefficient.
+#[test]
+fn the_skin_does_not_change_the_result() {
+    let run = |skin: Option<f64>| {
+        let mut s = small(3);
+        s.model.skin = skin;
+        let mut r = wall::run(&s, &RunControl::default()).unwrap();
+        (r.wall_s, r.spec.model.skin) = (0.0, None);
+        for b in &mut r.branches {
+            b.wall_s = 0.0;
+        }
+        serde_json::to_string(&r).unwrap()
+    };
+    let d = WallTestSpec::default().diameter;
+    let base = run(None);
+    assert!(base.contains("\"kp_peak\":") && !base.contains("\"kp_peak\":null"), "{base}");
+    for skin in [0.1 * d, 0.02 * d] {
+        assert!(run(Some(skin)) == base, "skin {skin} m changed the result");
+    }
+}

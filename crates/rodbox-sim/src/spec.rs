@@ -54,7 +54,8 @@ pub struct SimSpec {
     /// Fraction of the critical step used when `dt` is not given; default 0.5.
     #[serde(default = "default_safety")]
     pub dt_safety: Real,
-    /// Verlet skin (m); `None` = 0.1 × the mean diameter.
+    /// Verlet skin (m); `None` = 0.1 × the mean diameter (the retaining-wall test sets 0.05 × the
+    /// rod diameter). The skin picks the candidate pairs only, never the results.
     #[serde(default)]
     pub skin: Option<Real>,
     /// Overlap allowed at the start, as a fraction of the smaller radius; default 0.01.
