@@ -39,9 +39,9 @@ struct PeerRuns {
     peer: Peer,
 }
 
-/// Which code a [`PeerRuns`] starts.
-#[derive(Clone, Copy, PartialEq)]
-enum Peer {
+/// Which code a [`PeerRuns`] starts (`--foreign lammps|yade`).
+#[derive(Clone, Copy, Debug, PartialEq, clap::ValueEnum)]
+pub(super) enum Peer {
     Lammps,
     Yade,
 }
@@ -63,7 +63,7 @@ impl Peer {
         }
     }
 
-    /// The arguments of one branch of a wall case (YADE: its jitter seed 4711 + the case).
+    /// The arguments of one branch of a wall case.
     fn wall_args(
         self,
         case: &rodbox_diagnose::foreign_wall::WallForeignCase,
@@ -73,7 +73,7 @@ impl Peer {
         use rodbox_diagnose::foreign_wall::{wall_lammps_args, wall_yade_args};
         match self {
             Peer::Lammps => Ok(wall_lammps_args(passive, records, &case.vars)),
-            Peer::Yade => wall_yade_args(passive, records, &case.vars, 4711 + case.case as u64),
+            Peer::Yade => wall_yade_args(passive, records, case),
         }
     }
 }
@@ -171,7 +171,7 @@ fn run_peer(exe: &Path, peer: Peer, dir: &Path, args: &[String], what: &str) -> 
 /// (in `OUT/<code>/case_<k>`), rodbox diagnoses them blind.
 pub(super) fn prove_foreign_wall(a: ProveArgs) -> Result<()> {
     use rodbox_diagnose::WallForeignConfig;
-    let peer = if a.foreign.as_deref() == Some("yade") { Peer::Yade } else { Peer::Lammps };
+    let peer = a.foreign.unwrap_or(Peer::Lammps);
     let (exe, avail) = match peer {
         Peer::Lammps => (a.lmp.clone(), rodbox_diagnose::foreign::lammps_available(&a.lmp)),
         Peer::Yade => (a.yade.clone(), rodbox_diagnose::foreign::code_available(&a.yade, "--version", "YADE", "yade")),

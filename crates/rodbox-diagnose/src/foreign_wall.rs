@@ -189,25 +189,25 @@ pub fn wall_lammps_args(passive: bool, records: usize, vars: &[(String, String)]
     a
 }
 
-/// The `yade` arguments of one branch of a case, for `yade` started in a folder holding
+/// The base of YADE's jitter seeds: case k's is `YADE_SEED_BASE + k`.
+pub const YADE_SEED_BASE: u64 = 4711;
+
+/// The `yade` arguments of one branch of `case`, for `yade` started in a folder holding
 /// [`WALL_PY`] as `wall.py`: the variables of [`wall_lammps_args`] as `KEY=VALUE` words, and
-/// `SEED` (the jitter's draws; YADE's are numpy's, so a case's realisation is its own). Refused
-/// where the case conceals an effect that YADE has no law for (`ROLL`, `HERTZ`).
-pub fn wall_yade_args(
-    passive: bool,
-    records: usize,
-    vars: &[(String, String)],
-    seed: u64,
-) -> Result<Vec<String>, DiagnoseError> {
-    if let Some((k, _)) = vars.iter().find(|(k, _)| k == "ROLL" || k == "HERTZ") {
+/// `SEED` ([`YADE_SEED_BASE`] + the case: the jitter's draws are numpy's, so a case's realisation
+/// is its own). Refused where the case conceals an effect that YADE has no law for (`ROLL`,
+/// `HERTZ`).
+pub fn wall_yade_args(passive: bool, records: usize, case: &WallForeignCase) -> Result<Vec<String>, DiagnoseError> {
+    if let Some((k, _)) = case.vars.iter().find(|(k, _)| k == "ROLL" || k == "HERTZ") {
         return Err(DiagnoseError::Input(format!(
             "cases: YADE's wall test has no law for {k} (benches/peer/yade/README.md); conceal wall friction or nothing"
         )));
     }
     let mode = if passive { "passive" } else { "active" };
+    let seed = YADE_SEED_BASE + case.case as u64;
     let mut a: Vec<String> = ["-n", "-j1", "-x", "wall.py"].iter().map(|x| x.to_string()).collect();
     a.extend([format!("MODE={mode}"), "OUT=.".into(), format!("NRECS={records}"), format!("SEED={seed}")]);
-    a.extend(vars.iter().map(|(k, v)| format!("{k}={v}")));
+    a.extend(case.vars.iter().map(|(k, v)| format!("{k}={v}")));
     Ok(a)
 }
 
@@ -389,19 +389,27 @@ mod tests {
 
     #[test]
     fn yade_args_are_key_value_words_and_refuse_laws_yade_lacks() {
-        let a =
-            wall_yade_args(false, 20, &[("JIT".into(), "1e-6".into()), ("MUW".into(), "0.2".into())], 4712).unwrap();
+        let case = |vars: &[(&str, &str)]| WallForeignCase {
+            case: 1,
+            effect: ForeignEffect::None,
+            truth: None,
+            vars: vars.iter().map(|&(k, v)| (k.to_string(), v.to_string())).collect(),
+            strides: [1, 1],
+            declared: true,
+            noise_seed: 0,
+        };
+        let a = wall_yade_args(false, 20, &case(&[("JIT", "1e-6"), ("MUW", "0.2")])).unwrap();
         let want =
             ["-n", "-j1", "-x", "wall.py", "MODE=active", "OUT=.", "NRECS=20", "SEED=4712", "JIT=1e-6", "MUW=0.2"];
         assert_eq!(a, want.map(String::from));
         for k in ["ROLL", "HERTZ"] {
-            let e = wall_yade_args(true, 40, &[(k.into(), "0.1".into())], 1).unwrap_err().to_string();
+            let e = wall_yade_args(true, 40, &case(&[(k, "0.1")])).unwrap_err().to_string();
             assert!(e.contains(k) && e.contains("YADE"), "{e}");
         }
         // the YADE proof conceals only what wall.py can: every case's variables pass
         let y = WallForeignConfig::yade().unwrap();
         for c in plan_wall_cases(&y).unwrap() {
-            assert!(wall_yade_args(false, 41, &c.vars, 1).is_ok(), "{:?}", c.vars);
+            assert!(wall_yade_args(false, 41, &c).is_ok(), "{:?}", c.vars);
         }
         assert_eq!(y.cases.iter().filter(|e| **e == ForeignEffect::None).count(), 3);
     }
