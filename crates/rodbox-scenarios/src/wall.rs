@@ -764,8 +764,6 @@ fn run_branch(
     ))
 }
 
-/// The backfill (jittered if asked) in its box, the box width, and the packing's porosity with its
-/// definition.
 /// The wall test's Verlet skin when the model sets none, in rod diameters (the engine's
 /// default is 0.1). The backfill moves far less than a skin between list builds in every phase,
 /// so a thinner skin only drops far candidates: the results are the same bits (a candidate that
@@ -773,6 +771,8 @@ fn run_branch(
 /// paper-size test runs in ~0.92x the time (docs/performance.md).
 const WALL_SKIN_D: Real = 0.05;
 
+/// The backfill (jittered if asked) in its box, the box width, and the packing's porosity with its
+/// definition.
 fn build_world(spec: &WallTestSpec) -> Result<(Simulation, Real, Real, String), ScenarioError> {
     let (mut disks, packing_porosity, packing_def) = build_disks(spec)?;
     if spec.initial_jitter_m > 0.0 {

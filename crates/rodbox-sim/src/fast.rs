@@ -134,10 +134,10 @@ pub(crate) struct PairData<'a> {
 }
 
 /// The pair kernel for the built-in linear law without rolling resistance: eight pairs per
-/// iteration in [`X2`] lanes, the last 0-7 in `f64x4` lanes (padded). Each pair loads the packed rows `st[i]`, `st[j]` (`[x, y, vx,
-/// vy]`, one 32-byte load each) and `ω·r` of both, and subtracts the rows; each group of four differences
-/// is transposed into lanes (shuffles) and the law runs branch-free on the lanes (contact or
-/// not is a select). There are no gathers: on CPUs where gathers are slow (microcoded on AMD
+/// iteration in [`X2`] lanes, the last 0-7 in `f64x4` lanes (padded). Each pair loads the packed
+/// rows `st[i]`, `st[j]` (`[x, y, vx, vy]`, one 32-byte load each) and `ω·r` of both, and
+/// subtracts the rows; each group of four differences is transposed into lanes (shuffles) and
+/// the law runs branch-free on the lanes (contact or not is a select). There are no gathers: on CPUs where gathers are slow (microcoded on AMD
 /// Zen, microcode-mitigated on Intel Skylake to Ice Lake) plain loads and shuffles are several
 /// times faster. Indices are clamped with `min(n - 1)` (a no-op for valid lists) so that the
 /// bounds checks fold away without `unsafe`. The same operations in the same order as
@@ -163,19 +163,18 @@ pub(crate) fn fast_pairs(
     let k8 = LaneConsts::<X2>::new(f, dt);
     for c0 in (0..m8).step_by(8) {
         let (a, b) = (gather4(st, wr, &d, hfs, run4(c0)), gather4(st, wr, &d, hfs, run4(c0 + 4)));
-        let (h, rec) = linear_lanes(&k8, a.x2(&b));
+        let (h, rec) = linear_lanes(&k8, pair_up(a, b));
         store4(hfs, sf, c0, h.0, [rec[0].0, rec[1].0, rec[2].0, rec[3].0]);
         store4(hfs, sf, c0 + 4, h.1, [rec[0].1, rec[1].1, rec[2].1, rec[3].1]);
     }
     let k4 = LaneConsts::<f64x4>::new(f, dt);
     if m8 < m4 {
-        let (h, rec) = linear_lanes(&k4, gather4(st, wr, &d, hfs, run4(m8)).lanes());
+        let (h, rec) = linear_lanes(&k4, gather4(st, wr, &d, hfs, run4(m8)));
         store4(hfs, sf, m8, h, rec);
     }
     if m4 < m {
         // the last 1-3 pairs: the same lanes, padded with copies of the last pair
-        let (h, rec) =
-            linear_lanes(&k4, gather4(st, wr, &d, hfs, std::array::from_fn(|l| (m4 + l).min(m - 1))).lanes());
+        let (h, rec) = linear_lanes(&k4, gather4(st, wr, &d, hfs, std::array::from_fn(|l| (m4 + l).min(m - 1))));
         let (h, rec) = (h.to_array(), transpose(rec));
         for c in m4..m {
             hfs[c] = h[c - m4];
@@ -184,23 +183,17 @@ pub(crate) fn fast_pairs(
     }
 }
 
-/// The inputs of four pairs in lanes: `[dx, dy, dvx, dvy, w, r_i, r_j, c_n, c_t, fs]`.
-struct Group4([f64x4; 10]);
-
-impl Group4 {
-    fn lanes(&self) -> [f64x4; 10] {
-        self.0
-    }
-
-    fn x2(&self, o: &Group4) -> [X2; 10] {
-        std::array::from_fn(|k| X2(self.0[k], o.0[k]))
-    }
+/// Two groups of four pairs' lanes side by side, for [`X2`].
+#[inline(always)]
+fn pair_up(a: [f64x4; 10], b: [f64x4; 10]) -> [X2; 10] {
+    std::array::from_fn(|k| X2(a[k], b[k]))
 }
 
-/// Loads the pairs `c` for [`linear_lanes`]: the rows of both particles (subtracted, then
-/// transposed into lanes) and the per-pair columns.
+/// Loads the pairs `c` for [`linear_lanes`], in lanes `[dx, dy, dvx, dvy, w, r_i, r_j, c_n, c_t,
+/// fs]`: the rows of both particles (subtracted, then transposed into lanes) and the per-pair
+/// columns.
 #[inline(always)]
-fn gather4(st: &[[Real; 4]], wr: &[Real], d: &PairData<'_>, hfs: &[Real], c: [usize; 4]) -> Group4 {
+fn gather4(st: &[[Real; 4]], wr: &[Real], d: &PairData<'_>, hfs: &[Real], c: [usize; 4]) -> [f64x4; 10] {
     let last = st.len() - 1;
     let wr = &wr[..st.len()];
     let mut rows = [f64x4::ZERO; 4];
@@ -213,7 +206,7 @@ fn gather4(st: &[[Real; 4]], wr: &[Real], d: &PairData<'_>, hfs: &[Real], c: [us
     }
     let [dx, dy, dvx, dvy] = transpose(rows);
     let col = |a: &[Real]| f64x4::from([a[c[0]], a[c[1]], a[c[2]], a[c[3]]]);
-    Group4([dx, dy, dvx, dvy, f64x4::from(w), col(d.ri), col(d.rj), col(d.cn), col(d.ct), col(hfs)])
+    [dx, dy, dvx, dvy, f64x4::from(w), col(d.ri), col(d.rj), col(d.cn), col(d.ct), col(hfs)]
 }
 
 /// The four pair indices from `c0`.
