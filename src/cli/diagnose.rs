@@ -197,7 +197,7 @@ pub fn prove(a: ProveArgs) -> Result<()> {
             a.wall || peer != super::foreign::Peer::Yade,
             "--foreign yade needs --wall: YADE's input is the retaining-wall test only (benches/peer/yade/wall.py)"
         );
-        return if a.wall { super::foreign::prove_foreign_wall(a) } else { super::foreign::prove_foreign(a) };
+        return if a.wall { super::foreign::prove_foreign_wall(a, peer) } else { super::foreign::prove_foreign(a) };
     }
     anyhow::ensure!(!a.wall, "--wall needs --foreign lammps or --foreign yade (the own-data proof is on direct shear)");
     let mut cfg = if a.quick { rodbox_diagnose::ProveConfig::quick() } else { rodbox_diagnose::ProveConfig::default() };

@@ -169,9 +169,8 @@ fn run_peer(exe: &Path, peer: Peer, dir: &Path, args: &[String], what: &str) -> 
 
 /// `rodbox prove --foreign lammps|yade --wall`: LAMMPS or YADE makes both branches of each case
 /// (in `OUT/<code>/case_<k>`), rodbox diagnoses them blind.
-pub(super) fn prove_foreign_wall(a: ProveArgs) -> Result<()> {
+pub(super) fn prove_foreign_wall(a: ProveArgs, peer: Peer) -> Result<()> {
     use rodbox_diagnose::WallForeignConfig;
-    let peer = a.foreign.unwrap_or(Peer::Lammps);
     let (exe, avail) = match peer {
         Peer::Lammps => (a.lmp.clone(), rodbox_diagnose::foreign::lammps_available(&a.lmp)),
         Peer::Yade => (a.yade.clone(), rodbox_diagnose::foreign::code_available(&a.yade, "--version", "YADE", "yade")),
