@@ -183,17 +183,47 @@ pub(crate) fn fast_pairs(
     }
 }
 
-/// Two groups of four pairs' lanes side by side, for [`X2`].
-#[inline(always)]
-fn pair_up(a: [f64x4; 10], b: [f64x4; 10]) -> [X2; 10] {
-    std::array::from_fn(|k| X2(a[k], b[k]))
+/// The inputs of one group of pairs to [`linear_lanes`], one lane per pair.
+#[derive(Clone, Copy)]
+struct PairLanes<L> {
+    /// Separation `x_j - x_i`.
+    dx: L,
+    dy: L,
+    /// Relative velocity `v_j - v_i`.
+    dvx: L,
+    dvy: L,
+    /// `w = ω_i r_i + ω_j r_j`.
+    w: L,
+    ri: L,
+    rj: L,
+    /// Normal and tangential dashpot coefficients.
+    cn: L,
+    ct: L,
+    /// Shear force history.
+    hfs: L,
 }
 
-/// Loads the pairs `c` for [`linear_lanes`], in lanes `[dx, dy, dvx, dvy, w, r_i, r_j, c_n, c_t,
-/// fs]`: the rows of both particles (subtracted, then transposed into lanes) and the per-pair
-/// columns.
+/// Two groups of four pairs' lanes side by side, for [`X2`].
 #[inline(always)]
-fn gather4(st: &[[Real; 4]], wr: &[Real], d: &PairData<'_>, hfs: &[Real], c: [usize; 4]) -> [f64x4; 10] {
+fn pair_up(a: PairLanes<f64x4>, b: PairLanes<f64x4>) -> PairLanes<X2> {
+    PairLanes {
+        dx: X2(a.dx, b.dx),
+        dy: X2(a.dy, b.dy),
+        dvx: X2(a.dvx, b.dvx),
+        dvy: X2(a.dvy, b.dvy),
+        w: X2(a.w, b.w),
+        ri: X2(a.ri, b.ri),
+        rj: X2(a.rj, b.rj),
+        cn: X2(a.cn, b.cn),
+        ct: X2(a.ct, b.ct),
+        hfs: X2(a.hfs, b.hfs),
+    }
+}
+
+/// Loads the pairs `c` for [`linear_lanes`]: the rows of both particles (subtracted, then
+/// transposed into lanes) and the per-pair columns.
+#[inline(always)]
+fn gather4(st: &[[Real; 4]], wr: &[Real], d: &PairData<'_>, hfs: &[Real], c: [usize; 4]) -> PairLanes<f64x4> {
     let last = st.len() - 1;
     let wr = &wr[..st.len()];
     let mut rows = [f64x4::ZERO; 4];
@@ -206,7 +236,18 @@ fn gather4(st: &[[Real; 4]], wr: &[Real], d: &PairData<'_>, hfs: &[Real], c: [us
     }
     let [dx, dy, dvx, dvy] = transpose(rows);
     let col = |a: &[Real]| f64x4::from([a[c[0]], a[c[1]], a[c[2]], a[c[3]]]);
-    [dx, dy, dvx, dvy, f64x4::from(w), col(d.ri), col(d.rj), col(d.cn), col(d.ct), col(hfs)]
+    PairLanes {
+        dx,
+        dy,
+        dvx,
+        dvy,
+        w: f64x4::from(w),
+        ri: col(d.ri),
+        rj: col(d.rj),
+        cn: col(d.cn),
+        ct: col(d.ct),
+        hfs: col(hfs),
+    }
 }
 
 /// The four pair indices from `c0`.
@@ -252,13 +293,12 @@ impl<L: Lane> LaneConsts<L> {
     }
 }
 
-/// A group of pairs of [`fast_pairs`]: from the lanes `[dx, dy, dvx, dvy, w, r_i, r_j, c_n,
-/// c_t, fs]` (separation, relative velocity, `w = ω_i r_i + ω_j r_j`, radii, dashpots, shear
-/// history), the new history and the force records as the columns `[fx, fy, t_i, t_j]` (zeros
-/// when apart). Each line is the scalar law's line, in the same order.
+/// A group of pairs of [`fast_pairs`]: from their lanes, the new history and the force records
+/// as the columns `[fx, fy, t_i, t_j]` (zeros when apart). Each line is the scalar law's line,
+/// in the same order.
 #[inline(always)]
-fn linear_lanes<L: Lane>(k: &LaneConsts<L>, g: [L; 10]) -> (L, [L; 4]) {
-    let [dx, dy, dvx, dvy, w, ri, rj, cn, ct, hfs] = g;
+fn linear_lanes<L: Lane>(k: &LaneConsts<L>, g: PairLanes<L>) -> (L, [L; 4]) {
+    let PairLanes { dx, dy, dvx, dvy, w, ri, rj, cn, ct, hfs } = g;
     let zero = L::splat(0.0);
     let d2 = dx * dx + dy * dy;
     let rs = ri + rj;
