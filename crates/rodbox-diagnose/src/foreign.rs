@@ -353,6 +353,20 @@ pub struct ForeignCase {
 }
 
 /// Draws every case of `cfg` from its seed (every draw is made for every case, so a case's
+/// The largest contact force (N) a Hertz case's time step is sized for: 4 times the platen load
+/// at the proof's top stress (217.93 kPa on the 0.06 m box and rod, 784 N), since a jammed split
+/// edge concentrates the load on a few contacts (the bottom force reached 2370 N before LAMMPS lost
+/// its atoms at F_ref 19.9 N, `DT` 8e-6).
+pub const HERTZ_FORCE_MAX_N: f64 = 3200.0;
+
+/// LAMMPS sub-steps per `DT` for a Hertz law of reference force `f_ref` (N): `SUB` of
+/// `direct-shear.in`. The Hertz tangent stiffness at force F is 1.5·kn·√(F/F_ref), so the
+/// critical step shrinks as (F_ref/F)^(1/4): `ceil((HERTZ_FORCE_MAX_N/F_ref)^(1/4))`, at least 1
+/// (3 to 5 on the draw's [10, 100] N).
+pub fn hertz_substeps(f_ref: f64) -> u32 {
+    (HERTZ_FORCE_MAX_N / f_ref).powf(0.25).ceil().max(1.0) as u32
+}
+
 /// recordings do not depend on `only_cases`) and returns those to diagnose.
 pub fn plan_cases(cfg: &ForeignConfig) -> Result<Vec<ForeignCase>, DiagnoseError> {
     crate::prove::check_only_cases(&cfg.only_cases, cfg.cases.len())?;
@@ -378,6 +392,9 @@ pub fn plan_cases(cfg: &ForeignConfig) -> Result<Vec<ForeignCase>, DiagnoseError
             vec![("JIT".to_string(), format!("{jit:.6e}")), ("SHEAR".to_string(), format!("{}", cfg.shear_m))];
         if let (Some(name), Some(m)) = (effect.lammps_var(), truth) {
             vars.push((name.to_string(), format!("{m:.6}")));
+        }
+        if let (ForeignEffect::Hertz, Some(f_ref)) = (effect, truth) {
+            vars.push(("SUB".to_string(), hertz_substeps(f_ref).to_string()));
         }
         let adhesion_table =
             (effect == ForeignEffect::Adhesion).then(|| adhesion_table(truth.unwrap_or(0.0), kn, 0.006));
@@ -483,11 +500,33 @@ mod tests {
         assert_eq!(all[1].effect, ForeignEffect::Adhesion);
         assert!(all[1].vars.iter().any(|(k, _)| k == "COH") && all[1].adhesion_table.is_some());
         assert!(all[0].vars.len() == 2 && all[0].adhesion_table.is_none() && all[0].truth.is_none());
+        // a Hertz case runs LAMMPS at its sub-steps, the others at DT
+        for c in &all {
+            let sub = c.vars.iter().find(|(k, _)| k == "SUB").map(|(_, v)| v.parse::<u32>().unwrap());
+            match c.effect {
+                ForeignEffect::Hertz => assert_eq!(sub, Some(hertz_substeps(c.truth.unwrap())), "case {}", c.case),
+                _ => assert_eq!(sub, None, "case {}", c.case),
+            }
+        }
         // the quick proof diagnoses case 1 of the same draws (a null), at its own 2 stresses
         let q = plan_cases(&ForeignConfig::quick()).unwrap();
         assert_eq!((q.len(), q[0].effect, q[0].strides.len()), (1, ForeignEffect::None, 2));
         let bad = ForeignConfig { only_cases: vec![13], ..Default::default() };
         assert!(plan_cases(&bad).unwrap_err().to_string().contains("case 13"));
+    }
+
+    #[test]
+    fn hertz_substeps_keep_the_critical_step_at_the_largest_force() {
+        // the tangent stiffness 1.5 kn sqrt(F/F_ref) at HERTZ_FORCE_MAX_N, times (DT/SUB)^2,
+        // stays below the linear law's kn DT^2 times 1.5 (the shortest sub-step that does)
+        for f_ref in [10.0, 19.9, 36.9, 63.0, 100.0] {
+            let sub = hertz_substeps(f_ref) as f64;
+            let stiffer = 1.5 * (HERTZ_FORCE_MAX_N / f_ref).sqrt();
+            assert!(stiffer / (sub * sub) <= 1.5, "F_ref {f_ref}: SUB {sub}");
+            assert!(stiffer / ((sub - 1.0) * (sub - 1.0)) > 1.5, "F_ref {f_ref}: SUB {sub} is not the smallest");
+        }
+        assert_eq!((hertz_substeps(10.0), hertz_substeps(19.9), hertz_substeps(100.0)), (5, 4, 3));
+        assert_eq!(hertz_substeps(1e6), 1);
     }
 
     #[test]
