@@ -73,9 +73,11 @@
 #   F_nb / (W T).
 # What differs from LAMMPS (see README.md): the dashpot never pulls (YADE clips a negative total
 # normal force to 0, and the Coulomb cap with it; LAMMPS without `limit_damping` lets the contact
-# attract at the end of a damped contact and keeps mu |F_n| of that pull as the cap), the lever arm
-# of the contact forces is the distance to the contact point (r - delta/2), not r, and the shear
-# force is rotated with the contact (LAMMPS pair granular projects the history and rescales it).
+# attract at the end of a damped contact and keeps mu |F_n| of that pull as the cap), the spin's part
+# of the tangential relative velocity uses the distance to the contact point, r - delta/2 (LAMMPS:
+# r, between disks and at the walls), and so does the torque of a wall contact (LAMMPS's fix
+# wall/gran: r; between disks both codes take r - delta/2), and the shear force is rotated with the
+# contact (LAMMPS pair granular projects the history and rescales it).
 # The integrators are the same sequence (YADE's leapfrog and LAMMPS's velocity Verlet both give the
 # forces of step n from x(n) and v(n - 1/2)) once the first step is made a half kick (below); at its
 # later `run` boundaries (steps 20000, 30000, 32000) LAMMPS recomputes the forces with v(n) and so
