@@ -544,4 +544,40 @@ mod tests {
         assert_eq!(dump_to_packing(d).unwrap(), "id,x_m,y_m,radius_m\n1,0.003,0.003,0.003\n");
         assert!(dump_to_packing("nothing").is_err());
     }
+
+    /// The LAMMPS proof's draws, pinned (effects, truths, vars, strides and noise seeds of all 12
+    /// cases and of the quick proof's case): a change to the drawing code that moves any of them
+    /// makes other recordings than those the documented LAMMPS results were measured on.
+    #[test]
+    fn the_lammps_draws_are_pinned() {
+        use ForeignEffect as E;
+        #[rustfmt::skip]
+        let want: [(E, Option<f64>, &str, &[(&str, &str)], [usize; 3], u64); 12] = [
+            (E::None, None, "3.759896e-7", &[], [4, 1, 4], 2663982704911220277),
+            (E::Adhesion, Some(8.787853109086845), "1.593112e-7", &[("COH", "8.787853")], [4, 4, 1], 12405392188637775035),
+            (E::Rolling, Some(0.2750215920112038), "2.042750e-6", &[("ROLL", "0.275022")], [1, 3, 2], 8150305447583826522),
+            (E::None, None, "7.458942e-6", &[], [2, 1, 3], 10379757766501706588),
+            (E::Hertz, Some(19.89872324896343), "2.887327e-7", &[("HERTZ", "19.898723"), ("SUB", "4")], [4, 2, 2], 10073914005578377460),
+            (E::WallFriction, Some(0.4281283775592357), "2.689615e-6", &[("MUW", "0.428128")], [3, 3, 1], 12165338221739714623),
+            (E::Rolling, Some(0.17548913108706943), "2.980215e-7", &[("ROLL", "0.175489")], [2, 4, 3], 2596170719498137847),
+            (E::Adhesion, Some(6.138354269820011), "1.668759e-6", &[("COH", "6.138354")], [3, 3, 4], 11799723592338848735),
+            (E::None, None, "1.679883e-6", &[], [4, 1, 3], 17930515441089884031),
+            (E::Hertz, Some(32.302165257491495), "1.445818e-7", &[("HERTZ", "32.302165"), ("SUB", "4")], [1, 3, 2], 18229801595127838819),
+            (E::Rolling, Some(0.16206817478399282), "1.301121e-7", &[("ROLL", "0.162068")], [2, 3, 4], 16813085672234690174),
+            (E::Adhesion, Some(8.568211401211704), "1.302078e-6", &[("COH", "8.568211")], [4, 2, 3], 9633350208474363814),
+        ];
+        let words = |v: &[(&str, &str)]| v.iter().map(|&(k, x)| (k.to_string(), x.to_string())).collect::<Vec<_>>();
+        let all = plan_cases(&ForeignConfig::default()).unwrap();
+        assert_eq!(all.len(), want.len());
+        for (c, (effect, truth, jit, extra, strides, noise)) in all.iter().zip(want) {
+            let mut vars = words(&[("JIT", jit), ("SHEAR", "0.006")]);
+            vars.extend(words(extra));
+            assert_eq!((c.effect, c.truth, &c.vars), (effect, truth, &vars), "case {}", c.case);
+            assert_eq!((c.strides.as_slice(), c.noise_seed), (&strides[..], noise), "case {}", c.case);
+        }
+        let q = plan_cases(&ForeignConfig::quick()).unwrap();
+        let vars = words(&[("JIT", "3.759896e-7"), ("SHEAR", "0.003")]);
+        assert_eq!((q.len(), q[0].case, &q[0].vars), (1, 1, &vars));
+        assert_eq!((q[0].strides.as_slice(), q[0].noise_seed), (&[4, 1][..], 14334714322107661913));
+    }
 }
