@@ -22,9 +22,17 @@
 //! ks Mindlin-like; its adhesion ramps over F0/kn beyond contact), which is the point: the proof
 //! measures the diagnosis on another code's physics.
 //!
+//! A second code, YADE, makes the recordings of `rodbox prove --foreign yade` from
+//! `benches/peer/yade/direct-shear.py` ([`DIRECT_SHEAR_PY`]: the same rig, records and files as
+//! the LAMMPS input; its README says what is matched and where the two codes' models differ). Its
+//! cases are drawn from their own seed ([`ForeignConfig::yade`]) and conceal only what YADE has a
+//! matching law for: nulls and wall friction. Why a second code: a diagnosis that names no physics
+//! on LAMMPS's nulls might still be fitted to LAMMPS's particular numerics; YADE's integrator,
+//! contact geometry and dashpot clipping are its own.
+//!
 //! The library draws the cases ([`plan_cases`]), makes the instrument's recordings from the
-//! other code's output ([`make_recordings`]), diagnoses and scores them; running LAMMPS and
-//! keeping its files is the caller's ([`ForeignCode`]; the binary's `rodbox prove --foreign`).
+//! other code's output ([`make_recordings`]), diagnoses and scores them; running LAMMPS or YADE
+//! and keeping their files is the caller's ([`ForeignCode`]; the binary's `rodbox prove --foreign`).
 
 use crate::diagnose::{diagnose, CaseInput, DiagnoseConfig, DiagnoseError};
 use crate::prove::{add_noise, ProveCase, ProveReport};
@@ -40,6 +48,17 @@ use std::time::Instant;
 
 /// The LAMMPS input of the foreign proof (`benches/peer/foreign/direct-shear.in`).
 pub const DIRECT_SHEAR_IN: &str = include_str!("../../../benches/peer/foreign/direct-shear.in");
+
+/// `benches/peer/yade/direct-shear.py`: the rig of [`DIRECT_SHEAR_IN`] for YADE
+/// (`yade -n -j1 -x direct-shear.py KEY=VALUE ...`), writing the same `rec_SIG.csv` and
+/// `settled_SIG.dump` ([`lammps_outputs`]); `ROLL`, `HERTZ` and `COH` are refused there.
+pub const DIRECT_SHEAR_PY: &str = include_str!("../../../benches/peer/yade/direct-shear.py");
+
+/// The base of YADE's jitter seeds in both foreign proofs: case k's is `YADE_SEED_BASE + k`.
+/// 4711 is the seed of the LAMMPS inputs' `displace_atoms`, and `direct-shear.py` reproduces
+/// LAMMPS's draws for a given seed, so a YADE case (k ≥ 1) is a realisation of its own, never a
+/// LAMMPS case's.
+pub const YADE_SEED_BASE: u64 = 4711;
 
 /// What a foreign case conceals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -163,7 +182,23 @@ impl ForeignConfig {
     /// fitted), 3 mm, cohesion and rolling resistance as candidates, a coarse search, no rate
     /// check. What it can show in ~2 min: a LAMMPS null is not named.
     pub fn quick() -> Self {
-        let mut c = ForeignConfig { only_cases: vec![1], ..Default::default() };
+        Self::default().reduced()
+    }
+
+    /// The foreign proof on YADE's recordings (`benches/peer/yade/direct-shear.py`): 6 cases (3
+    /// nulls, 3 wall friction: YADE has no law like LAMMPS's rolling resistance, Hertz contact or
+    /// constant adhesive pull), drawn from their own seed (23; the jitter's seed is
+    /// [`YADE_SEED_BASE`] + the case), otherwise as the LAMMPS proof ([`Self::default`]: the same
+    /// stresses, shear length, instrument and diagnosis).
+    pub fn yade() -> Self {
+        use ForeignEffect as E;
+        let cases = vec![E::None, E::WallFriction, E::None, E::WallFriction, E::None, E::WallFriction];
+        Self { cases, seed: 23, ..Self::default() }
+    }
+
+    /// `self` reduced as [`Self::quick`] reduces [`Self::default`] (its case list and seed kept).
+    pub fn reduced(self) -> Self {
+        let mut c = ForeignConfig { only_cases: vec![1], ..self };
         c.normal_stresses_pa = vec![27240.0, 108960.0];
         c.shear_m = 0.003;
         let d = &mut c.diagnose;
@@ -233,9 +268,57 @@ pub fn lammps_args(sigma_pa: f64, vars: &[(String, String)]) -> Vec<String> {
     a
 }
 
-/// The record and settled-dump file names of the LAMMPS run at `sigma_pa` ([`lammps_args`]).
+/// The record and settled-dump file names of the LAMMPS run at `sigma_pa` ([`lammps_args`]; the
+/// YADE run's too, [`yade_args`]).
 pub fn lammps_outputs(sigma_pa: f64) -> (String, String) {
     (format!("rec_{sigma_pa:.0}.csv"), format!("settled_{sigma_pa:.0}.dump"))
+}
+
+/// Why YADE has no law for the effect that the LAMMPS variable `key` conceals (`ROLL`, `HERTZ`,
+/// `COH`, as the YADE scripts' headers say); None for a variable YADE's scripts take.
+pub fn yade_lacks(key: &str) -> Option<&'static str> {
+    match key {
+        "ROLL" => Some(
+            "YADE's ViscElMat rolling resistance is a velocity-proportional moment without a rolling spring or a cap, \
+             not LAMMPS's `rolling sds`",
+        ),
+        "HERTZ" => Some(
+            "YADE's Hertz law (Law2_ScGeom_MindlinPhys_Mindlin) makes the tangential law Mindlin's, \
+             not a linear spring beside a Hertz normal law with a mass-velocity dashpot",
+        ),
+        "COH" => Some(
+            "YADE's cohesive laws (CohFrictMat) are bonds with a strength, \
+             not a constant pull between touching disks released over F0/kn beyond contact",
+        ),
+        _ => None,
+    }
+}
+
+/// Refuses case `case` of a YADE proof where one of its `-var` pairs conceals an effect YADE has
+/// no law for ([`yade_lacks`]), naming the variable, its value and why; `script` is the YADE
+/// script that would run it.
+pub fn refuse_what_yade_lacks(case: usize, vars: &[(String, String)], script: &str) -> Result<(), DiagnoseError> {
+    match vars.iter().find_map(|(k, v)| yade_lacks(k).map(|why| (k, v, why))) {
+        Some((k, v, why)) => Err(DiagnoseError::Input(format!(
+            "cases: case {case} conceals {k} = {v}, which YADE cannot run: {why} \
+             (benches/peer/yade/{script}); conceal wall friction or nothing"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The `yade` arguments of one run of `case` at `sigma_pa`, for `yade` started in a folder
+/// holding [`DIRECT_SHEAR_PY`] as `direct-shear.py`: the case's `-var` pairs as `KEY=VALUE`
+/// words, and `SEED` ([`YADE_SEED_BASE`] + the case). It writes the files of
+/// [`lammps_outputs`] there. Refused where the case conceals an effect YADE has no law for
+/// ([`refuse_what_yade_lacks`]).
+pub fn yade_args(sigma_pa: f64, case: &ForeignCase) -> Result<Vec<String>, DiagnoseError> {
+    refuse_what_yade_lacks(case.case, &case.vars, "direct-shear.py")?;
+    let seed = YADE_SEED_BASE + case.case as u64;
+    let mut a: Vec<String> = ["-n", "-j1", "-x", "direct-shear.py"].iter().map(|x| x.to_string()).collect();
+    a.extend([format!("SIG={sigma_pa:.0}"), "OUT=.".into(), format!("SEED={seed}")]);
+    a.extend(case.vars.iter().map(|(k, v)| format!("{k}={v}")));
+    Ok(a)
 }
 
 /// The instrument's recording of a LAMMPS `rec_SIG.csv`: the rest row, then one record per
@@ -543,6 +626,97 @@ mod tests {
         let d = "ITEM: TIMESTEP\n0\nITEM: ATOMS id type x y radius\n1 1 0.003 0.003 0.003\n58 2 0.03 500.1 500\n";
         assert_eq!(dump_to_packing(d).unwrap(), "id,x_m,y_m,radius_m\n1,0.003,0.003,0.003\n");
         assert!(dump_to_packing("nothing").is_err());
+    }
+
+    #[test]
+    fn the_yade_cases_are_nulls_and_wall_friction_of_their_own_draws() {
+        let (y, l) = (ForeignConfig::yade(), ForeignConfig::default());
+        let all = plan_cases(&y).unwrap();
+        use ForeignEffect as E;
+        let effects = [E::None, E::WallFriction, E::None, E::WallFriction, E::None, E::WallFriction];
+        assert_eq!(all.iter().map(|c| c.effect).collect::<Vec<_>>(), effects);
+        // the stresses, shear length, instrument and diagnosis are the LAMMPS proof's
+        let json = |c: &ForeignConfig| serde_json::to_string(&c.diagnose).unwrap();
+        assert_eq!((&y.normal_stresses_pa, y.shear_m, y.max_stride), (&l.normal_stresses_pa, l.shear_m, l.max_stride));
+        assert_eq!(json(&y), json(&l));
+        // their own draws: no jitter amplitude or noise seed is a LAMMPS case's
+        let lammps = plan_cases(&l).unwrap();
+        for (c, k) in all.iter().flat_map(|c| lammps.iter().map(move |k| (c, k))) {
+            assert!(c.vars[0] != k.vars[0] && c.noise_seed != k.noise_seed, "YADE {} / LAMMPS {}", c.case, k.case);
+        }
+        // every case runs in YADE, each with its own jitter seed, none LAMMPS's 4711
+        for c in &all {
+            let a = yade_args(217930.0, c).unwrap();
+            let seed = format!("SEED={}", 4711 + c.case);
+            assert!(a.contains(&seed) && !a.contains(&"SEED=4711".to_string()), "{a:?}");
+            assert!(c.adhesion_table.is_none() && !c.vars.iter().any(|(k, _)| k == "SUB"), "case {}", c.case);
+        }
+        // the quick YADE proof: case 1 (a null) of the same draws, reduced as the LAMMPS quick proof
+        let q = ForeignConfig::yade().reduced();
+        let qc = plan_cases(&q).unwrap();
+        assert_eq!((qc.len(), qc[0].case, qc[0].effect, qc[0].strides.len()), (1, 1, E::None, 2));
+        assert_eq!((qc[0].truth, &qc[0].vars[0], &qc[0].strides[..]), (None, &all[0].vars[0], &all[0].strides[..2]));
+        assert_eq!(
+            (&q.normal_stresses_pa, q.shear_m, json(&q)),
+            (&vec![27240.0, 108960.0], 0.003, json(&ForeignConfig::quick()))
+        );
+    }
+
+    #[test]
+    fn yade_args_are_key_value_words_with_their_own_seed_and_refuse_laws_yade_lacks() {
+        let case = |k: usize, vars: &[(&str, &str)]| ForeignCase {
+            case: k,
+            effect: ForeignEffect::WallFriction,
+            truth: Some(0.2),
+            vars: vars.iter().map(|&(k, v)| (k.to_string(), v.to_string())).collect(),
+            adhesion_table: None,
+            strides: vec![1, 1, 1],
+            noise_seed: 0,
+        };
+        let a = yade_args(27240.0, &case(2, &[("JIT", "1e-6"), ("SHEAR", "0.006"), ("MUW", "0.2")])).unwrap();
+        let want = [
+            "-n",
+            "-j1",
+            "-x",
+            "direct-shear.py",
+            "SIG=27240",
+            "OUT=.",
+            "SEED=4713",
+            "JIT=1e-6",
+            "SHEAR=0.006",
+            "MUW=0.2",
+        ];
+        assert_eq!(a, want.map(String::from));
+        // the quick YADE proof's runs, pinned (its CI test diagnoses these)
+        let q = plan_cases(&ForeignConfig::yade().reduced()).unwrap();
+        let a = yade_args(108960.0, &q[0]).unwrap();
+        let want = [
+            "-n",
+            "-j1",
+            "-x",
+            "direct-shear.py",
+            "SIG=108960",
+            "OUT=.",
+            "SEED=4712",
+            "JIT=9.674477e-6",
+            "SHEAR=0.003",
+        ];
+        assert_eq!(a, want.map(String::from));
+        // a law YADE lacks is refused naming the case, the variable, its value and why
+        for (k, v, why) in
+            [("ROLL", "0.275022", "rolling sds"), ("HERTZ", "19.898723", "Mindlin"), ("COH", "8.787853", "F0/kn")]
+        {
+            let e = yade_args(27240.0, &case(3, &[("JIT", "1e-6"), (k, v)])).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("case 3 conceals {k} = {v}")) && e.contains(why) && e.contains("direct-shear.py"),
+                "{e}"
+            );
+        }
+        // of the LAMMPS cases, YADE runs the nulls and the wall friction only
+        for c in plan_cases(&ForeignConfig::default()).unwrap() {
+            let runs = matches!(c.effect, ForeignEffect::None | ForeignEffect::WallFriction);
+            assert_eq!(yade_args(27240.0, &c).is_ok(), runs, "case {} ({})", c.case, c.effect.name());
+        }
     }
 
     /// The LAMMPS proof's draws, pinned (effects, truths, vars, strides and noise seeds of all 12

@@ -25,7 +25,7 @@
 //! the γ and H of rodbox's own settled backfill, as `rodbox diagnose` does.
 
 use crate::error::DiagnoseError;
-use crate::foreign::ForeignEffect;
+use crate::foreign::{refuse_what_yade_lacks, ForeignEffect, YADE_SEED_BASE};
 use crate::prove::{add_noise, ProveCase, ProveReport};
 use crate::wall_diagnose::{diagnose_wall, scenario_norm, WallDiagnosis};
 use crate::wall_model::{WallBranch, WallDiagnoseConfig};
@@ -189,20 +189,13 @@ pub fn wall_lammps_args(passive: bool, records: usize, vars: &[(String, String)]
     a
 }
 
-/// The base of YADE's jitter seeds: case k's is `YADE_SEED_BASE + k`.
-pub const YADE_SEED_BASE: u64 = 4711;
-
 /// The `yade` arguments of one branch of `case`, for `yade` started in a folder holding
 /// [`WALL_PY`] as `wall.py`: the variables of [`wall_lammps_args`] as `KEY=VALUE` words, and
 /// `SEED` ([`YADE_SEED_BASE`] + the case: the jitter's draws are numpy's, so a case's realisation
 /// is its own). Refused where the case conceals an effect that YADE has no law for (`ROLL`,
-/// `HERTZ`).
+/// `HERTZ`: [`refuse_what_yade_lacks`]).
 pub fn wall_yade_args(passive: bool, records: usize, case: &WallForeignCase) -> Result<Vec<String>, DiagnoseError> {
-    if let Some((k, _)) = case.vars.iter().find(|(k, _)| k == "ROLL" || k == "HERTZ") {
-        return Err(DiagnoseError::Input(format!(
-            "cases: YADE's wall test has no law for {k} (benches/peer/yade/README.md); conceal wall friction or nothing"
-        )));
-    }
+    refuse_what_yade_lacks(case.case, &case.vars, "wall.py")?;
     let mode = if passive { "passive" } else { "active" };
     let seed = YADE_SEED_BASE + case.case as u64;
     let mut a: Vec<String> = ["-n", "-j1", "-x", "wall.py"].iter().map(|x| x.to_string()).collect();
@@ -404,7 +397,7 @@ mod tests {
         assert_eq!(a, want.map(String::from));
         for k in ["ROLL", "HERTZ"] {
             let e = wall_yade_args(true, 40, &case(&[(k, "0.1")])).unwrap_err().to_string();
-            assert!(e.contains(k) && e.contains("YADE"), "{e}");
+            assert!(e.contains(&format!("case 1 conceals {k} = 0.1")) && e.contains("wall.py"), "{e}");
         }
         // the YADE proof conceals only what wall.py can: every case's variables pass
         let y = WallForeignConfig::yade().unwrap();
