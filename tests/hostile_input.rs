@@ -196,10 +196,22 @@ fn ctrl_c_exits_130_with_partial_marks_and_sigterm_143() {
 }
 
 #[test]
-fn a_foreign_proof_on_a_test_the_code_has_no_input_for_is_refused() {
+fn a_foreign_proof_on_a_test_or_code_there_is_no_input_for_is_refused() {
     let d = tmp("foreign");
-    let err = refused(rodbox().args(["prove", "--foreign", "yade", "--out"]).arg(d.join("y")), TWO_S);
-    assert!(err.contains("--foreign yade needs --wall"), "{err}");
     let err = refused(rodbox().args(["prove", "--wall", "--out"]).arg(d.join("w")), TWO_S);
     assert!(err.contains("--wall needs --foreign lammps or --foreign yade"), "{err}");
+    // an unknown code is refused by the argument parser (exit 2), naming it and the known ones
+    let o = rodbox().args(["prove", "--foreign", "abaqus", "--out"]).arg(d.join("a")).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("'abaqus'") && err.contains("lammps, yade"), "{err}");
+    // a case the YADE proof does not have is refused before YADE is looked for (installed or not)
+    let err = refused(
+        rodbox()
+            .args(["prove", "--foreign", "yade", "--case", "7", "--yade", "/nonexistent/yade", "--out"])
+            .arg(d.join("y")),
+        TWO_S,
+    );
+    assert!(err.contains("case 7 does not exist (allowed 1..=6)"), "{err}");
+    assert!(!d.join("y").exists() && !d.join("a").exists(), "a refused proof wrote its folder");
 }

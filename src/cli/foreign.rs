@@ -1,38 +1,37 @@
-//! `rodbox prove --foreign lammps [--wall]`, `rodbox prove --foreign yade --wall`: the other code
-//! of the foreign proofs. The library draws the cases, makes the instrument's recordings and
-//! diagnoses them ([`rodbox_diagnose::foreign`], [`rodbox_diagnose::foreign_wall`]); starting
-//! `lmp` or `yade` and keeping their files, which a library must not do, is here.
+//! `rodbox prove --foreign lammps|yade [--wall]`: the other code of the foreign proofs. The
+//! library draws the cases, makes the instrument's recordings and diagnoses them
+//! ([`rodbox_diagnose::foreign`], [`rodbox_diagnose::foreign_wall`]); starting `lmp` or `yade`
+//! and keeping their files, which a library must not do, is here.
 
 use super::diagnose::{run_proof, ProveArgs};
 use anyhow::Result;
+use rodbox_diagnose::foreign::ForeignCase;
 use rodbox_diagnose::DiagnoseError;
 use std::path::{Path, PathBuf};
 
-/// `rodbox prove --foreign lammps`: LAMMPS makes the recordings (in `OUT/lammps/case_<k>`), rodbox
-/// diagnoses them blind.
-pub(super) fn prove_foreign(a: ProveArgs) -> Result<()> {
-    if let Err(why) = rodbox_diagnose::foreign::lammps_available(&a.lmp) {
-        println!("prove --foreign lammps skipped: {why}");
-        return Ok(());
-    }
-    let mut cfg =
-        if a.quick { rodbox_diagnose::ForeignConfig::quick() } else { rodbox_diagnose::ForeignConfig::default() };
+/// `rodbox prove --foreign lammps|yade`: LAMMPS or YADE makes the direct-shear recordings (in
+/// `OUT/<code>/case_<k>`), rodbox diagnoses them blind. The case selection, and for YADE every
+/// case's arguments, are checked before the code is looked for, so a bad `--case` is refused
+/// whether or not the code is installed.
+pub(super) fn prove_foreign(a: ProveArgs, peer: Peer) -> Result<()> {
+    use rodbox_diagnose::ForeignConfig;
+    let full = if peer == Peer::Yade { ForeignConfig::yade() } else { ForeignConfig::default() };
+    let mut cfg = if a.quick { full.reduced() } else { full };
     if !a.cases.is_empty() {
-        cfg.only_cases = a.cases;
+        cfg.only_cases = a.cases.clone();
     }
-    let mut code = PeerRuns { exe: a.lmp, dir: a.out.join("lammps"), peer: Peer::Lammps };
-    run_proof(
-        &a.out,
-        a.quiet,
-        "prove --foreign lammps",
-        |ctl| rodbox_diagnose::prove_foreign(&cfg, &mut code, ctl),
-        |d| d.report(),
-    )
+    for case in rodbox_diagnose::foreign::plan_cases(&cfg)? {
+        peer.direct_shear_args(&case, cfg.normal_stresses_pa[0])?;
+    }
+    let what = format!("prove --foreign {}", peer.cli_name());
+    let Some(exe) = peer.available(&a, &what) else { return Ok(()) };
+    let mut code = PeerRuns { exe, dir: a.out.join(peer.cli_name()), peer };
+    run_proof(&a.out, a.quiet, &what, |ctl| rodbox_diagnose::prove_foreign(&cfg, &mut code, ctl), |d| d.report())
 }
 
-/// The other code of a foreign proof: `lmp` (both proofs) or `yade` (the wall's) run in
-/// `DIR/case_<k>/<code>` (the input, the adhesion table, the code's records, dumps and logs), the
-/// instrument's recordings (and packings) kept in `DIR/case_<k>`.
+/// The other code of a foreign proof: `lmp` or `yade` run in `DIR/case_<k>/<code>` (the input,
+/// the adhesion table, the code's records, dumps and logs), the instrument's recordings (and
+/// packings) kept in `DIR/case_<k>`.
 struct PeerRuns {
     exe: PathBuf,
     dir: PathBuf,
@@ -51,6 +50,49 @@ impl Peer {
         match self {
             Peer::Lammps => "LAMMPS",
             Peer::Yade => "YADE",
+        }
+    }
+
+    /// Its name on the command line (`--foreign NAME`) and in the output folder.
+    fn cli_name(self) -> &'static str {
+        match self {
+            Peer::Lammps => "lammps",
+            Peer::Yade => "yade",
+        }
+    }
+
+    /// The executable of `a` for this code if it runs; else None, with `what` (the proof) printed
+    /// as skipped and why.
+    fn available(self, a: &ProveArgs, what: &str) -> Option<PathBuf> {
+        use rodbox_diagnose::foreign::{code_available, lammps_available};
+        let (exe, avail) = match self {
+            Peer::Lammps => (&a.lmp, lammps_available(&a.lmp)),
+            Peer::Yade => (&a.yade, code_available(&a.yade, "--version", "YADE", "yade")),
+        };
+        match avail {
+            Ok(()) => Some(exe.clone()),
+            Err(why) => {
+                println!("{what} skipped: {why}");
+                None
+            }
+        }
+    }
+
+    /// The direct-shear rig's input: its file name in the case folder and its text.
+    fn direct_shear_input(self) -> (&'static str, &'static str) {
+        use rodbox_diagnose::foreign::{DIRECT_SHEAR_IN, DIRECT_SHEAR_PY};
+        match self {
+            Peer::Lammps => ("direct-shear.in", DIRECT_SHEAR_IN),
+            Peer::Yade => ("direct-shear.py", DIRECT_SHEAR_PY),
+        }
+    }
+
+    /// The arguments of one direct-shear run of `case` at `sigma_pa`.
+    fn direct_shear_args(self, case: &ForeignCase, sigma_pa: f64) -> Result<Vec<String>, DiagnoseError> {
+        use rodbox_diagnose::foreign::{lammps_args, yade_args};
+        match self {
+            Peer::Lammps => Ok(lammps_args(sigma_pa, &case.vars)),
+            Peer::Yade => yade_args(sigma_pa, case),
         }
     }
 
@@ -103,25 +145,30 @@ fn io_err(p: &Path, e: std::io::Error) -> DiagnoseError {
 }
 
 impl rodbox_diagnose::foreign::ForeignCode for PeerRuns {
-    fn run(
-        &mut self,
-        case: &rodbox_diagnose::foreign::ForeignCase,
-        stresses_pa: &[f64],
-    ) -> Result<Vec<(String, String)>, DiagnoseError> {
+    fn run(&mut self, case: &ForeignCase, stresses_pa: &[f64]) -> Result<Vec<(String, String)>, DiagnoseError> {
         use rayon::prelude::*;
-        use rodbox_diagnose::foreign::{lammps_args, lammps_outputs, DIRECT_SHEAR_IN};
-        let dir = self.case_dir(case.case).join("lammps");
+        use rodbox_diagnose::foreign::lammps_outputs;
+        let args: Vec<Vec<String>> =
+            stresses_pa.iter().map(|&sg| self.peer.direct_shear_args(case, sg)).collect::<Result<_, _>>()?;
+        let dir = self.case_dir(case.case).join(self.peer.cli_name());
         std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
-        let input = dir.join("direct-shear.in");
-        std::fs::write(&input, DIRECT_SHEAR_IN).map_err(|e| io_err(&input, e))?;
+        let (name, text) = self.peer.direct_shear_input();
+        let input = dir.join(name);
+        std::fs::write(&input, text).map_err(|e| io_err(&input, e))?;
         if let Some(t) = &case.adhesion_table {
             let p = dir.join("adhesion.table");
             std::fs::write(&p, t).map_err(|e| io_err(&p, e))?;
         }
         stresses_pa
             .par_iter()
-            .map(|&sg| {
-                run_peer(&self.exe, self.peer, &dir, &lammps_args(sg, &case.vars), &format!("SIG = {sg:.0} Pa"))?;
+            .zip(&args)
+            .map(|(&sg, args)| {
+                let out = run_peer(&self.exe, self.peer, &dir, args, &format!("SIG = {sg:.0} Pa"))?;
+                if self.peer == Peer::Yade {
+                    // LAMMPS writes its log itself (`-log`); YADE's is its output
+                    let log = dir.join(format!("log_{sg:.0}.txt"));
+                    std::fs::write(&log, out).map_err(|e| io_err(&log, e))?;
+                }
                 let (rec, dump) = lammps_outputs(sg);
                 let rd = |n: &str| std::fs::read_to_string(dir.join(n)).map_err(|e| io_err(&dir.join(n), e));
                 Ok((rd(&rec)?, rd(&dump)?))
@@ -131,7 +178,7 @@ impl rodbox_diagnose::foreign::ForeignCode for PeerRuns {
 
     fn keep(
         &mut self,
-        case: &rodbox_diagnose::foreign::ForeignCase,
+        case: &ForeignCase,
         made: &[rodbox_diagnose::foreign::MadeRecording],
     ) -> Result<(), DiagnoseError> {
         let dir = self.case_dir(case.case);
@@ -146,16 +193,16 @@ impl rodbox_diagnose::foreign::ForeignCode for PeerRuns {
     }
 }
 
-/// Runs `exe ARGS` in `dir`; an error names `what` (the run) and the tail of the code's output
-/// (stdout and stderr: YADE's script errors go to stderr).
-fn run_peer(exe: &Path, peer: Peer, dir: &Path, args: &[String], what: &str) -> Result<(), DiagnoseError> {
+/// Runs `exe ARGS` in `dir`; returns the code's output (stdout, then stderr); an error names
+/// `what` (the run) and the tail of that output (YADE's script errors go to stderr).
+fn run_peer(exe: &Path, peer: Peer, dir: &Path, args: &[String], what: &str) -> Result<String, DiagnoseError> {
     let out = std::process::Command::new(exe)
         .current_dir(dir)
         .args(args)
         .output()
         .map_err(|e| DiagnoseError::Input(format!("foreign proof: cannot run {}: {e}", exe.display())))?;
+    let text = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     if !out.status.success() {
-        let text = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
         let tail: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).rev().take(5).collect();
         return Err(DiagnoseError::Input(format!(
             "{} failed at {what} in {}: {}",
@@ -164,28 +211,21 @@ fn run_peer(exe: &Path, peer: Peer, dir: &Path, args: &[String], what: &str) -> 
             tail.join(" | ")
         )));
     }
-    Ok(())
+    Ok(text)
 }
 
 /// `rodbox prove --foreign lammps|yade --wall`: LAMMPS or YADE makes both branches of each case
 /// (in `OUT/<code>/case_<k>`), rodbox diagnoses them blind.
 pub(super) fn prove_foreign_wall(a: ProveArgs, peer: Peer) -> Result<()> {
     use rodbox_diagnose::WallForeignConfig;
-    let (exe, avail) = match peer {
-        Peer::Lammps => (a.lmp.clone(), rodbox_diagnose::foreign::lammps_available(&a.lmp)),
-        Peer::Yade => (a.yade.clone(), rodbox_diagnose::foreign::code_available(&a.yade, "--version", "YADE", "yade")),
-    };
-    let what = format!("prove --foreign {} --wall", peer.name().to_lowercase());
-    if let Err(why) = avail {
-        println!("{what} skipped: {why}");
-        return Ok(());
-    }
+    let what = format!("prove --foreign {} --wall", peer.cli_name());
+    let Some(exe) = peer.available(&a, &what) else { return Ok(()) };
     let full = if peer == Peer::Yade { WallForeignConfig::yade()? } else { WallForeignConfig::full()? };
     let mut cfg = if a.quick { full.reduced() } else { full };
     if !a.cases.is_empty() {
         cfg.only_cases = a.cases;
     }
-    let mut code = PeerRuns { exe, dir: a.out.join(peer.name().to_lowercase()), peer };
+    let mut code = PeerRuns { exe, dir: a.out.join(peer.cli_name()), peer };
     let run = |ctl: &rodbox_scenarios::Control| rodbox_diagnose::prove_foreign_wall(&cfg, &mut code, ctl);
     run_proof(&a.out, a.quiet, &what, run, |d| d.report())
 }
@@ -196,7 +236,7 @@ impl rodbox_diagnose::foreign_wall::WallForeignCode for PeerRuns {
         case: &rodbox_diagnose::foreign_wall::WallForeignCase,
         records: [usize; 2],
     ) -> Result<[String; 2], DiagnoseError> {
-        let dir = self.case_dir(case.case).join(self.peer.name().to_lowercase());
+        let dir = self.case_dir(case.case).join(self.peer.cli_name());
         std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
         let (name, text) = self.peer.wall_input();
         let input = dir.join(name);
