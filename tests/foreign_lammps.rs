@@ -36,11 +36,7 @@ fn a_lammps_null_is_not_named_and_mu_stays_near_the_truth() {
         assert!(dir.join(f).exists(), "{} missing", dir.join(f).display());
     }
     // the base calibration keeps the scenario's μ (0.3819) inside its interval
-    let d: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("case_1/diagnosis.json")).unwrap()).unwrap();
-    let shift = &d["base_shift"][0];
-    assert_eq!(shift["name"], "mu", "{shift}");
-    assert_eq!(shift["scenario_within"], true, "μ left the truth out: {shift}");
+    foreign_common::assert_mu_within(&out);
     let _ = std::fs::remove_dir_all(&out);
 }
 

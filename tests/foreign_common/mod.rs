@@ -1,5 +1,5 @@
-//! What the foreign proof tests share: a reduced proof run into a fresh folder, and the wall
-//! diagnosis's at-rest check.
+//! What the foreign proof tests share: a reduced proof run into a fresh folder, the direct-shear
+//! diagnosis's μ check and the wall diagnosis's at-rest check.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -32,4 +32,16 @@ pub fn assert_wall_k0_within_2sd(out: &Path) {
     for r in k0 {
         assert!(r["z"].as_f64().unwrap().abs() < 2.0, "K0 off: {r}");
     }
+}
+
+/// The base calibration of the direct-shear diagnosis in `out/case_1` keeps the scenario's μ
+/// (0.3819) inside its interval.
+pub fn assert_mu_within(out: &Path) {
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("case_1/diagnosis.json")).unwrap()).unwrap();
+    let shift = &d["base_shift"][0];
+    assert_eq!((&shift["name"], shift["scenario"].as_f64()), (&serde_json::json!("mu"), Some(0.3819)), "{shift}");
+    let (lo, hi) = (shift["interval"][0].as_f64().unwrap(), shift["interval"][1].as_f64().unwrap());
+    assert!(lo <= 0.3819 && 0.3819 <= hi, "μ's interval [{lo}, {hi}] left the truth out: {shift}");
+    assert_eq!(shift["scenario_within"], true, "{shift}");
 }
