@@ -725,8 +725,10 @@ mod tests {
     #[test]
     fn the_lammps_draws_are_pinned() {
         use ForeignEffect as E;
+        /// Effect, truth, JIT, the effect's `-var` pairs, strides, noise seed.
+        type Draw = (E, Option<f64>, &'static str, &'static [(&'static str, &'static str)], [usize; 3], u64);
         #[rustfmt::skip]
-        let want: [(E, Option<f64>, &str, &[(&str, &str)], [usize; 3], u64); 12] = [
+        let want: [Draw; 12] = [
             (E::None, None, "3.759896e-7", &[], [4, 1, 4], 2663982704911220277),
             (E::Adhesion, Some(8.787853109086845), "1.593112e-7", &[("COH", "8.787853")], [4, 4, 1], 12405392188637775035),
             (E::Rolling, Some(0.2750215920112038), "2.042750e-6", &[("ROLL", "0.275022")], [1, 3, 2], 8150305447583826522),
