@@ -435,7 +435,6 @@ pub struct ForeignCase {
     pub noise_seed: u64,
 }
 
-/// Draws every case of `cfg` from its seed (every draw is made for every case, so a case's
 /// The largest contact force (N) a Hertz case's time step is sized for: 4 times the platen load
 /// at the proof's top stress (217.93 kPa on the 0.06 m box and rod, 784 N), since a jammed split
 /// edge concentrates the load on a few contacts (the bottom force reached 2370 N before LAMMPS lost
@@ -450,6 +449,7 @@ pub fn hertz_substeps(f_ref: f64) -> u32 {
     (HERTZ_FORCE_MAX_N / f_ref).powf(0.25).ceil().max(1.0) as u32
 }
 
+/// Draws every case of `cfg` from its seed (every draw is made for every case, so a case's
 /// recordings do not depend on `only_cases`) and returns those to diagnose.
 pub fn plan_cases(cfg: &ForeignConfig) -> Result<Vec<ForeignCase>, DiagnoseError> {
     crate::prove::check_only_cases(&cfg.only_cases, cfg.cases.len())?;
